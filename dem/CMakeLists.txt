@@ -1,0 +1,6 @@
+# DEM engine: particles (SoA), neighbour search, integrator, contact sub-models, walls, periodicity, checkpoints.
+# Sources in src/ and its sub-folders (contact/, walls/, ...) are picked up automatically.
+file(GLOB_RECURSE RSTDEM_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(rstdem_dem ${RSTDEM_DEM_SOURCES})
+target_include_directories(rstdem_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(rstdem_dem PUBLIC rstdem_common Eigen3::Eigen Boost::program_options OpenMP::OpenMP_CXX)

@@ -1,0 +1,1 @@
+// module scaffold; replaced by the module's sources

@@ -1,0 +1,25 @@
+# One GoogleTest executable per module; every *_test.cpp in the module's folder is part of it.
+# Tests that need the data folder or the rstdem binary get them through these definitions.
+function(rstdem_test_module name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name}_tests ${sources})
+  target_link_libraries(${name}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name}_tests PRIVATE
+    RSTDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    RSTDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    RSTDEM_BINARY="$<TARGET_FILE:rstdem>")
+  gtest_discover_tests(${name}_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+endfunction()
+
+rstdem_test_module(common rstdem_common)
+rstdem_test_module(rst_analysis rstdem_analysis)
+rstdem_test_module(dem rstdem_dem)
+rstdem_test_module(viz rstdem_viz)
+rstdem_test_module(pipeline rstdem_pipeline)
+# CLI-level (end-to-end) tests run the rstdem binary.
+if(TARGET pipeline_tests)
+  add_dependencies(pipeline_tests rstdem)
+endif()
