@@ -3,4 +3,4 @@ file(GLOB RSTDEM_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_library(rstdem_common ${RSTDEM_COMMON_SOURCES})
 target_include_directories(rstdem_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(rstdem_common SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(rstdem_common PUBLIC ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json)
+target_link_libraries(rstdem_common PUBLIC ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json Boost::program_options)

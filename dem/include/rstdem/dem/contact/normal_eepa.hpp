@@ -1,0 +1,124 @@
+#pragma once
+// EEPA, the Edinburgh Elasto-Plastic Adhesion normal force (Thakur et al. 2014; Morrissey 2013), as EDEM and
+// LIGGGHTS 3.8 `model edinburgh` implement it (contact-models.md §1). Compression positive, f0 in EDEM sign
+// (negative = attractive), added while in contact:
+//   f_hys = min( k1 delta^n,  max( k2 (delta^n - delta_p^n),  -k_adh delta^chi ) )          (§1.1)
+//         = virgin loading / unloading-reloading / adhesive branch
+//   F_n   = f0 + f_hys + F_damping
+//   k1 = 4/3 E* R*^(2-n) (= Hertz 4/3 E* sqrt(R*) for n = 1.5; LAMMPS form, dimensionally consistent for any n),
+//   k2 = k1 / (1 - lambda_p),  delta_p = lambda_p^(1/n) delta_max on virgin loading (§1.3).
+// Adhesive stiffness from the surface energy (§1.4, LIGGGHTS calculate_k_adh) at the plastic contact radius a
+// (sphere-sphere intersection circle at centre distance R_i + R_j - delta_p):
+//   f_min = min(1.5 pi Delta_gamma a, 0.5 k2 delta_p^n),  delta_min = (delta_p^n - f_min/k2)^(1/n),
+//   k_adh = f_min / delta_min^chi.
+// The cap takes delta_min on the unloading line (0.5^(1/n) delta_p), not LIGGGHTS's 0.5 delta_p (§9 item 1), so
+// the adhesive branch always meets the unloading line at -f_min.
+// Reloading from the adhesive branch (§1.3, §9 item 2): the new unloading line passes through the last adhesive
+// point (previous overlap), delta_p^n = delta_prev^n + (k_adh/k2) delta_prev^chi (a smaller delta_p): one explicit
+// update, no iteration; all divisions are guarded, so no NaN for any finite input.
+// Damping (docs/contact-models.md "EEPA damping"): EDEM's Hertz-Mindlin dashpot 2 sqrt(5/6)|beta| sqrt(S_n m*)
+// with S_n = n k1 delta^(n-1), the loading-curve tangent stiffness (= 2 E* sqrt(R* delta) for n = 1.5), on all
+// branches; LIGGGHTS's sqrt(4 m* k1/(1 + (pi/ln e)^2)) treats k1 [N/m^n] as a linear stiffness.
+#include <algorithm>
+#include <cmath>
+
+#include "rstdem/dem/contact/sub_model.hpp"
+#include "rstdem/dem/material.hpp"
+
+namespace rstdem::dem::contact::normal {
+
+struct Eepa {
+  struct Params {
+    double loading_prefactor_Pa = 0.0;      ///< 4/3 E*; k1 = prefactor R*^(2-n)
+    double unloading_ratio = 1.0;           ///< k2/k1 = 1/(1 - lambda_p)
+    double plastic_fraction = 0.0;          ///< lambda_p^(1/n): delta_p / delta_max on virgin loading
+    double slope_exponent = 1.5;            ///< n
+    double tensile_exponent = 1.5;          ///< chi
+    bool hertzian = true;                   ///< n == 1.5: sqrt/cbrt instead of pow
+    double pull_off_force_N = 0.0;          ///< f0, EDEM sign (<= 0 attractive)
+    double surface_energy_J_m2 = 0.0;       ///< Delta gamma
+    double damping_factor = 0.0;            ///< -2 sqrt(5/6) beta(e)
+  };
+
+  static Params make_params(const PairMaterial& pm) {
+    Params p;
+    p.loading_prefactor_Pa = 4.0 / 3.0 * pm.eff_youngs_modulus_Pa;
+    p.unloading_ratio = 1.0 / (1.0 - pm.plasticity_ratio);
+    p.plastic_fraction = std::pow(pm.plasticity_ratio, 1.0 / pm.slope_exponent);
+    p.slope_exponent = pm.slope_exponent;
+    p.tensile_exponent = pm.tensile_exponent;
+    p.hertzian = pm.slope_exponent == 1.5;
+    p.pull_off_force_N = pm.pull_off_force_N;
+    p.surface_energy_J_m2 = pm.surface_energy_J_m2;
+    p.damping_factor = restitution_damping_factor(pm.restitution);
+    return p;
+  }
+
+  static double power_n(const Params& p, double x) { return p.hertzian ? x * std::sqrt(x) : std::pow(x, p.slope_exponent); }
+  static double root_n(const Params& p, double x) {
+    return p.hertzian ? std::cbrt(x * x) : std::pow(x, 1.0 / p.slope_exponent);
+  }
+
+  /// Radius of the circle where two spheres at centre distance R_i + R_j - delta_p intersect, written in
+  /// factored form (no cancellation at small delta_p): a^2 = delta_p (2R_i - delta_p)(2R_j - delta_p)(2R_i + 2R_j -
+  /// delta_p) / (4 d^2); for a wall (R_j = inf) a^2 = delta_p (2R_i - delta_p).
+  static double plastic_contact_radius_m(double plastic_overlap_m, double radius_i_m, double radius_j_m) {
+    const double dp = plastic_overlap_m;
+    const double base = dp * std::max(2.0 * radius_i_m - dp, 0.0);
+    if (!std::isfinite(radius_j_m)) return std::sqrt(base);
+    const double d = std::max(radius_i_m + radius_j_m - dp, 1e-12 * (radius_i_m + radius_j_m));
+    const double rest = std::max(2.0 * radius_j_m - dp, 0.0) * std::max(2.0 * (radius_i_m + radius_j_m) - dp, 0.0);
+    return std::sqrt(base * rest / (4.0 * d * d));
+  }
+
+  /// k_adh [N/m^chi] at plastic overlap delta_p (contact-models.md §1.4 with the consistent cap).
+  static double adhesive_stiffness(const Params& p, double k2, double plastic_overlap_m, double radius_i_m,
+                                   double radius_j_m) {
+    const double dpn = power_n(p, plastic_overlap_m);
+    const double a = plastic_contact_radius_m(plastic_overlap_m, radius_i_m, radius_j_m);
+    const double f_min = std::min(1.5 * M_PI * p.surface_energy_J_m2 * a, 0.5 * k2 * dpn);
+    const double min_overlap = root_n(p, std::max(dpn - f_min / k2, 0.0));
+    return min_overlap > 0.0 ? f_min / std::pow(min_overlap, p.tensile_exponent) : 0.0;
+  }
+
+  static NormalResponse compute(const Params& p, const PairKinematics& k, ContactHistory& h) {
+    const double overlap = std::max(k.overlap_m, 0.0);
+    const double r_star = k.eff_radius_m;
+    const double k1 = p.loading_prefactor_Pa * (p.hertzian ? std::sqrt(r_star) : std::pow(r_star, 2.0 - p.slope_exponent));
+    const double k2 = k1 * p.unloading_ratio;
+    const double overlap_n = power_n(p, overlap);
+    const double overlap_chi = std::pow(overlap, p.tensile_exponent);
+
+    double plastic = std::max(h.plastic_overlap_m, p.plastic_fraction * overlap);
+    double k_adh = plastic == h.plastic_overlap_m ? h.adhesive_stiffness
+                                                 : adhesive_stiffness(p, k2, plastic, k.radius_i_m, k.radius_j_m);
+    double unloading = k2 * (overlap_n - power_n(p, plastic));
+    double adhesive = -k_adh * overlap_chi;
+
+    // Reloading from the adhesive branch: re-anchor the unloading line at the previous (adhesive) point.
+    const double previous = h.previous_overlap_m;
+    // One explicit update per step through the last force point (previous, -k_adh prev^chi), so the force is
+    // continuous there; k_adh then follows the new delta_p. (LIGGGHTS repeats this update in a goto loop until
+    // the point is off the adhesive branch: that fixed-point iteration diverges for large chi, k_adh ~ dp^(1/2-chi).)
+    if (unloading < adhesive && overlap > previous && previous > 0.0) {
+      plastic = root_n(p, power_n(p, previous) + k_adh / k2 * std::pow(previous, p.tensile_exponent));
+      k_adh = adhesive_stiffness(p, k2, plastic, k.radius_i_m, k.radius_j_m);
+      unloading = k2 * (overlap_n - power_n(p, plastic));
+      adhesive = -k_adh * overlap_chi;
+    }
+
+    const double hysteretic = std::min(k1 * overlap_n, std::max(unloading, adhesive));
+    const double stiffness = overlap > 0.0 ? p.slope_exponent * k1 * overlap_n / overlap : 0.0;
+    const double damping = p.damping_factor * std::sqrt(stiffness * k.eff_mass_kg) * k.overlap_rate_m_s;
+
+    h.plastic_overlap_m = plastic;
+    h.adhesive_stiffness = k_adh;
+    h.previous_overlap_m = overlap;
+    return {p.pull_off_force_N + hysteretic + damping, stiffness, std::sqrt(r_star * overlap),
+            -p.pull_off_force_N + k_adh * overlap_chi};
+  }
+
+  static double interaction_range_m(const Params&, double, double) { return 0.0; }
+};
+
+}  // namespace rstdem::dem::contact::normal

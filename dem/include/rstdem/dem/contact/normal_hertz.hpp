@@ -1,0 +1,36 @@
+#pragma once
+// Hertz normal force with EDEM's restitution-based damping ("Hertz-Mindlin (no slip)", contact-models.md §3):
+//   F_n = 4/3 E* sqrt(R*) delta^(3/2) + 2 sqrt(5/6) |beta| sqrt(S_n m*) d(delta)/dt,   S_n = 2 E* sqrt(R* delta).
+// The total force is not clipped at zero: EDEM/LIGGGHTS (without limitForce) let the dashpot pull at the end
+// of a fast separation; the restitution test (contact_hertz_test) measures e with exactly this force.
+#include <algorithm>
+#include <cmath>
+
+#include "rstdem/dem/contact/sub_model.hpp"
+#include "rstdem/dem/material.hpp"
+
+namespace rstdem::dem::contact::normal {
+
+struct Hertz {
+  struct Params {
+    double eff_youngs_modulus_Pa = 0.0;  ///< E*
+    double damping_factor = 0.0;         ///< -2 sqrt(5/6) beta(e) >= 0
+  };
+
+  static Params make_params(const PairMaterial& pm) {
+    return {pm.eff_youngs_modulus_Pa, restitution_damping_factor(pm.restitution)};
+  }
+
+  static NormalResponse compute(const Params& p, const PairKinematics& k, ContactHistory&) {
+    const double overlap = std::max(k.overlap_m, 0.0);
+    const double contact_radius = std::sqrt(k.eff_radius_m * overlap);
+    const double stiffness = 2.0 * p.eff_youngs_modulus_Pa * contact_radius;  // S_n = dF/d(delta)
+    const double elastic = (2.0 / 3.0) * stiffness * overlap;                // = 4/3 E* sqrt(R*) delta^1.5
+    const double damping = p.damping_factor * std::sqrt(stiffness * k.eff_mass_kg) * k.overlap_rate_m_s;
+    return {elastic + damping, stiffness, contact_radius, 0.0};
+  }
+
+  static double interaction_range_m(const Params&, double, double) { return 0.0; }
+};
+
+}  // namespace rstdem::dem::contact::normal

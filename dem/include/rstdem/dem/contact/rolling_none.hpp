@@ -1,0 +1,13 @@
+#pragma once
+// No rolling resistance: free rolling (rotation restriction, if wanted, is an engine switch).
+#include "rstdem/dem/contact/sub_model.hpp"
+
+namespace rstdem::dem::contact::rolling {
+
+struct None {
+  struct Params {};
+  static Params make_params(const PairMaterial&) { return {}; }
+  static void apply(const Params&, const PairKinematics&, const NormalResponse&, ContactHistory&, PairForce&) {}
+};
+
+}  // namespace rstdem::dem::contact::rolling

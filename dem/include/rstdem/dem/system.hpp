@@ -1,0 +1,232 @@
+#pragma once
+// The DEM engine's state: spheres in structure-of-arrays storage, walls, periodicity (box and sector), the
+// half neighbour lists with per-contact history, and the non-template parts of a time step (integration,
+// wrapping, neighbour rebuilds, checkpoints). The force loop is a template over the contact law
+// (simulation.hpp), so each law combination gets its own inlined step loop.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <hdf5.h>
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "rstdem/dem/contact/pair.hpp"
+
+namespace rstdem::dem {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using contact::ContactHistory;
+
+/// Per-particle degrees of freedom held at their stored value (the velocity is "prescribed"; contact forces
+/// are still computed and reported, they just do not change the held components).
+enum ParticleFlag : std::uint8_t {
+  kHoldVx = 1, kHoldVy = 2, kHoldVz = 4, kHoldOmega = 8,
+  kFrozen = kHoldVx | kHoldVy | kHoldVz | kHoldOmega,   ///< with zero velocity: does not move at all
+};
+
+/// What the engine needs of a particle material besides the contact law: density and whether rotation is
+/// suppressed (angular velocity held at zero, a common proxy for non-spherical grains).
+struct MaterialInertia {
+  double density_kg_m3 = 0.0;
+  bool rotation_locked = false;
+};
+
+/// Spheres, one array per attribute (positions, velocities, ... each contiguous). Indices change when the
+/// engine re-sorts particles spatially; `id` is permanent (0, 1, 2, ... in insertion order).
+struct Particles {
+  std::vector<std::int64_t> id;
+  std::vector<Vec3> position_m, velocity_m_s, angular_velocity_rad_s, force_N, torque_Nm;
+  std::vector<double> radius_m, mass_kg, inv_mass_1_kg, inv_inertia_1_kgm2;
+  std::vector<std::int32_t> material;
+  std::vector<std::uint8_t> flags;
+  std::size_t size() const { return id.size(); }
+};
+
+enum class WallShape : std::uint8_t {
+  Plane = 0,            ///< infinite plane through `point_m` with unit `normal` pointing into the particle region
+  CylinderInside = 1,   ///< particles inside a cylinder (outer wall of an annulus); axis through point_m along normal
+  CylinderOutside = 2,  ///< particles outside a cylinder (inner wall of an annulus)
+};
+
+/// A rigid wall. It translates with `velocity_m_s` (its geometry moves) and may spin with
+/// `angular_velocity_rad_s` about the axis through `point_m`; the spin must leave the surface invariant
+/// (plane: spin along the normal; cylinder: along its axis), so it only enters the surface velocity.
+/// Servo (force control, planes): the wall moves along `normal` with speed
+///   v_n = servo_gain_m_Ns * (servo_target_N - load_N),  load_N = -(force_N . normal) (compressive load >= 0),
+/// clamped to +-servo_max_speed_m_s: too little load moves the wall into the particles.
+struct Wall {
+  WallShape shape = WallShape::Plane;
+  Vec3 point_m = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();
+  double radius_m = 0.0;
+  std::int32_t material = 0;  ///< index into the particle-wall law table's wall axis
+  Vec3 velocity_m_s = Vec3::Zero();
+  Vec3 angular_velocity_rad_s = Vec3::Zero();
+  bool servo = false;
+  double servo_target_N = 0.0, servo_gain_m_Ns = 0.0, servo_max_speed_m_s = 0.0;
+  // Results of the last force evaluation: force on the wall, torque on the wall about point_m.
+  Vec3 force_N = Vec3::Zero();
+  Vec3 torque_Nm = Vec3::Zero();
+  double load_N() const { return -force_N.dot(normal); }
+};
+
+/// Box periodicity in any of x/y/z over [lo, hi), and rotational (sector) periodicity about the z axis
+/// through `axis_point_m` over the angles [sector_start_rad, sector_start_rad + sector_angle_rad).
+/// A sector may be combined with z periodicity, not with x/y periodicity.
+struct Periodicity {
+  std::array<bool, 3> periodic{false, false, false};
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+  bool sector = false;
+  Vec3 axis_point_m = Vec3::Zero();
+  double sector_start_rad = 0.0, sector_angle_rad = 0.0;
+};
+
+/// A periodic image: x' = rotation (x - centre) + centre + shift; velocities and spins are rotated.
+struct ImageTransform {
+  Mat3 rotation = Mat3::Identity();
+  Vec3 centre = Vec3::Zero();
+  Vec3 shift = Vec3::Zero();
+  bool rotated = false;
+  Vec3 apply(const Vec3& x) const { return rotated ? Vec3(rotation * (x - centre) + centre + shift) : Vec3(x + shift); }
+};
+
+struct EngineSettings {
+  double dt_s = 1e-5;
+  Vec3 gravity_m_s2 = Vec3(0, 0, -9.81);
+  double skin_m = 0.0;                  ///< Verlet skin; lists are rebuilt when a particle moved more than skin/2
+  int resort_every_rebuilds = 10;       ///< spatial (cell-order) re-sort of the particle arrays; 0 = never
+  /// Non-periodic extent particles must stay in (a particle outside is an error, never dropped silently).
+  Vec3 domain_lo = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  Vec3 domain_hi = Vec3::Constant(std::numeric_limits<double>::infinity());
+};
+
+/// Half neighbour list in CSR form: the candidates of particle i are k in [first[i], first[i+1]); each pair is
+/// listed once, from the particle with the smaller id, so the contact's history always has the same orientation.
+struct PairList {
+  std::vector<std::int32_t> first;      ///< size N + 1
+  std::vector<std::int32_t> j;
+  std::vector<std::uint8_t> image;      ///< index into System::images(); 0 = no periodic image
+  std::vector<std::uint8_t> touching;   ///< law was evaluated at the last step (history may be non-zero)
+  std::vector<ContactHistory> history;
+  std::size_t size() const { return j.size(); }
+};
+
+/// Particle-wall candidates, sorted by particle index.
+struct WallList {
+  std::vector<std::int32_t> particle, wall;
+  std::vector<std::uint8_t> touching;
+  std::vector<ContactHistory> history;
+  std::size_t size() const { return particle.size(); }
+};
+
+/// Per-contact output written by a recording force evaluation (same indexing as the lists).
+struct ContactRecord {
+  std::vector<Vec3> force_on_i_N;        ///< pairs: on the lower-id particle i (in i's frame)
+  std::vector<double> normal_force_N, tangential_force_N, overlap_m;
+  std::vector<Vec3> wall_force_on_particle_N;
+  std::vector<double> wall_normal_force_N, wall_tangential_force_N, wall_overlap_m;
+};
+
+/// One flat contact for output (VTK, stress): i, j by index, forces on i, overlap (> 0 touching).
+struct ContactView {
+  std::int32_t i, j;
+  std::uint8_t image;
+  double normal_force_N, tangential_force_N, overlap_m;
+  Vec3 force_on_i_N;
+};
+
+class System {
+public:
+  EngineSettings settings;
+  Particles particles;
+  std::vector<MaterialInertia> materials;
+  std::vector<Wall> walls;
+  Periodicity periodicity;
+  PairList pairs;
+  WallList wall_contacts;
+  ContactRecord record;                 ///< filled when the last step was a recording step
+  bool record_valid = false;
+  double time_s = 0.0;
+  std::int64_t step = 0;
+  std::int64_t rebuild_count = 0;
+  bool forces_valid = false;            ///< force/torque arrays hold the forces of the current state
+
+  /// Adds a sphere; mass and inertia from the material's density. Returns its permanent id.
+  std::int64_t add_particle(const Vec3& position_m, double radius_m, int material, const Vec3& velocity_m_s = Vec3::Zero(),
+                            std::uint8_t flags = 0);
+  int add_wall(const Wall& wall);
+  void set_box_periodicity(std::array<bool, 3> periodic, const Vec3& lo, const Vec3& hi);
+  void set_sector_periodicity(const Vec3& axis_point_m, double start_rad, double angle_rad);
+
+  /// Largest interaction distance beyond contact (R_i + R_j + range), set by the law; needed before rebuilds.
+  double max_interaction_range_m = 0.0;
+
+  /// Index of a particle by id (valid after any re-sort).
+  std::int32_t index_of(std::int64_t id) const { return id_to_index_[static_cast<std::size_t>(id)]; }
+  const std::vector<ImageTransform>& images() const { return images_; }
+
+  // ---- the parts of a step that do not depend on the law (Simulation calls them in order)
+  /// v += dt/2 F/m, w += dt/2 T/I, x += dt v (held dofs excepted), then F = m g, T = 0 for the coming force
+  /// evaluation (fused: one pass over the arrays); moves walls (servo from the last wall load).
+  void kick_drift();
+  bool needs_rebuild() const;
+  void rebuild_neighbours();    ///< wrap, re-sort, cell binning, lists, history carried over by ids
+  void clear_forces();          ///< F = m g, T = 0, wall forces 0 (kick_drift does this itself)
+  void kick();                  ///< second half kick
+  void finish_step();           ///< time, step counters
+
+  // ---- diagnostics
+  double kinetic_energy_J() const;          ///< translational + rotational
+  Vec3 linear_momentum_kg_m_s() const;
+  Vec3 angular_momentum_kg_m2_s(const Vec3& about_point_m) const;   ///< orbital + spin
+  double coordination_number() const;       ///< 2 * (pairs with overlap > 0) / N, from the last recording step
+  std::vector<ContactView> contacts() const;  ///< from the last recording step, overlap > -range pairs only
+
+  // ---- checkpoint: all particle, contact, wall and time state; restart is bit-identical (single thread)
+  void save_checkpoint(const std::filesystem::path& path) const;   ///< atomic (h5::write_atomically)
+  void load_checkpoint(const std::filesystem::path& path);
+  void write_state(hid_t group) const;   ///< the same content into an open HDF5 file/group
+  void read_state(hid_t group);
+
+  std::int64_t rebuild_wall_time_ns = 0;  ///< diagnostics for benchmarks
+
+private:
+  void update_images_();
+  void wrap_(std::vector<std::int8_t>& sector_turns);
+  void check_domain_() const;
+  void resort_(const std::vector<std::int64_t>& cell_of);
+  void apply_permutation_(const std::vector<std::int32_t>& new_to_old);
+
+  std::vector<ImageTransform> images_{ImageTransform{}};
+  std::array<std::uint8_t, 81> image_code_{};  ///< [turn+1][sx+1][sy+1][sz+1] -> index into images_
+  std::vector<std::int32_t> id_to_index_;
+  std::vector<Vec3> position_at_build_m_;
+  std::vector<Vec3> wall_point_at_build_m_;
+  double max_displacement2_m2_ = std::numeric_limits<double>::infinity();
+  // scratch for rebuilds (kept to avoid re-allocation)
+  struct HistoryRecord {
+    std::int64_t partner;  // id of j, or wall index
+    ContactHistory history;
+  };
+  struct Scratch {
+    std::vector<Vec3> epos;
+    std::vector<std::int32_t> eowner, cell_start, ecell, sorted;
+    std::vector<std::uint8_t> ecode;
+    std::vector<std::int64_t> rec_owner, wrec_owner;
+    std::vector<HistoryRecord> recs, wrecs;
+    PairList pairs;
+    WallList walls;
+  } scratch_;
+  std::vector<std::int32_t> scratch_i_, scratch_j_;
+};
+
+/// Rotates the vector-valued fields of a contact history (the tangential spring, the rolling spring torque)
+/// when the frame of the contact's reference particle is rotated by a sector wrap.
+void rotate_history(ContactHistory& h, const Mat3& rotation);
+
+}  // namespace rstdem::dem

@@ -1,1 +1,0 @@
-// module scaffold; replaced by the module's sources

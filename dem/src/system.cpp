@@ -1,0 +1,625 @@
+// Non-template parts of the DEM step: integration, wrapping, neighbour rebuilds with history carry-over.
+#include "rstdem/dem/system.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace rstdem::dem {
+
+namespace {
+Mat3 rotation_about_z(double angle_rad) {
+  Mat3 r = Mat3::Identity();
+  const double c = std::cos(angle_rad), s = std::sin(angle_rad);
+  r(0, 0) = c; r(0, 1) = -s; r(1, 0) = s; r(1, 1) = c;
+  return r;
+}
+}  // namespace
+
+void rotate_history(ContactHistory& h, const Mat3& rotation) {
+  for (double* v : {h.tangential_spring_m, h.rolling_torque_Nm}) {
+    const Vec3 r = rotation * Vec3(v[0], v[1], v[2]);
+    v[0] = r.x(); v[1] = r.y(); v[2] = r.z();
+  }
+}
+
+std::int64_t System::add_particle(const Vec3& x, double radius_m, int material, const Vec3& v, std::uint8_t flags) {
+  if (material < 0 || material >= static_cast<int>(materials.size()))
+    throw std::invalid_argument("add_particle: material index " + std::to_string(material) + " has no MaterialInertia");
+  if (!(radius_m > 0.0) || !x.allFinite()) throw std::invalid_argument("add_particle: radius must be > 0, position finite");
+  const MaterialInertia& m = materials[static_cast<std::size_t>(material)];
+  if (!(m.density_kg_m3 > 0.0)) throw std::invalid_argument("add_particle: material density must be > 0");
+  if (m.rotation_locked) flags |= kHoldOmega;
+  const double mass = m.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * radius_m * radius_m * radius_m;
+  Particles& p = particles;
+  const auto id = static_cast<std::int64_t>(p.size());
+  p.id.push_back(id);
+  p.position_m.push_back(x);
+  p.velocity_m_s.push_back(v);
+  p.angular_velocity_rad_s.push_back(Vec3::Zero());
+  p.force_N.push_back(Vec3::Zero());
+  p.torque_Nm.push_back(Vec3::Zero());
+  p.radius_m.push_back(radius_m);
+  p.mass_kg.push_back(mass);
+  p.inv_mass_1_kg.push_back(1.0 / mass);
+  p.inv_inertia_1_kgm2.push_back(1.0 / (0.4 * mass * radius_m * radius_m));
+  p.material.push_back(material);
+  p.flags.push_back(flags);
+  id_to_index_.push_back(static_cast<std::int32_t>(p.size() - 1));
+  position_at_build_m_.push_back(x);
+  max_displacement2_m2_ = std::numeric_limits<double>::infinity();  // lists are stale
+  forces_valid = false;
+  return id;
+}
+
+int System::add_wall(const Wall& wall) {
+  Wall w = wall;
+  if (w.normal.norm() == 0.0) throw std::invalid_argument("add_wall: zero normal/axis");
+  w.normal.normalize();
+  if (w.shape != WallShape::Plane && !(w.radius_m > 0.0)) throw std::invalid_argument("add_wall: cylinder radius must be > 0");
+  if (w.angular_velocity_rad_s.cross(w.normal).norm() > 1e-12 * (1.0 + w.angular_velocity_rad_s.norm()))
+    throw std::invalid_argument("add_wall: spin must be along the plane normal / cylinder axis (surface-invariant)");
+  walls.push_back(w);
+  wall_point_at_build_m_.push_back(w.point_m);
+  max_displacement2_m2_ = std::numeric_limits<double>::infinity();
+  forces_valid = false;
+  return static_cast<int>(walls.size()) - 1;
+}
+
+void System::set_box_periodicity(std::array<bool, 3> periodic, const Vec3& lo, const Vec3& hi) {
+  for (int d = 0; d < 3; ++d)
+    if (periodic[d] && !(hi[d] > lo[d])) throw std::invalid_argument("set_box_periodicity: hi must exceed lo");
+  if (periodicity.sector && (periodic[0] || periodic[1]))
+    throw std::invalid_argument("box periodicity in x/y cannot be combined with sector periodicity");
+  periodicity.periodic = periodic;
+  periodicity.lo = lo;
+  periodicity.hi = hi;
+  update_images_();
+  max_displacement2_m2_ = std::numeric_limits<double>::infinity();
+}
+
+void System::set_sector_periodicity(const Vec3& axis_point_m, double start_rad, double angle_rad) {
+  if (!(angle_rad > 0.0 && angle_rad <= std::numbers::pi + 1e-12))
+    throw std::invalid_argument("set_sector_periodicity: sector angle must be in (0, pi]");
+  if (periodicity.periodic[0] || periodicity.periodic[1])
+    throw std::invalid_argument("sector periodicity cannot be combined with x/y box periodicity");
+  periodicity.sector = true;
+  periodicity.axis_point_m = axis_point_m;
+  periodicity.sector_start_rad = start_rad;
+  periodicity.sector_angle_rad = angle_rad;
+  update_images_();
+  max_displacement2_m2_ = std::numeric_limits<double>::infinity();
+}
+
+namespace {
+int image_code_search(const Periodicity& P, int t, int sx, int sy, int sz);
+}
+
+// Image table: index 0 is the identity; the others combine a sector turn (-1, 0, +1) with box shifts.
+void System::update_images_() {
+  images_.assign(1, ImageTransform{});
+  const Periodicity& P = periodicity;
+  const int turns_lo = P.sector ? -1 : 0, turns_hi = P.sector ? 1 : 0;
+  for (int t = turns_lo; t <= turns_hi; ++t)
+    for (int sx = -1; sx <= 1; ++sx)
+      for (int sy = -1; sy <= 1; ++sy)
+        for (int sz = -1; sz <= 1; ++sz) {
+          if ((sx && !P.periodic[0]) || (sy && !P.periodic[1]) || (sz && !P.periodic[2])) continue;
+          if (!t && !sx && !sy && !sz) continue;
+          ImageTransform im;
+          const Vec3 L = P.hi - P.lo;
+          im.shift = Vec3(sx * L.x(), sy * L.y(), sz * L.z());
+          if (t) {
+            im.rotated = true;
+            im.rotation = rotation_about_z(t * P.sector_angle_rad);
+            im.centre = P.axis_point_m;
+          }
+          images_.push_back(im);
+        }
+  if (images_.size() > 255) throw std::logic_error("too many periodic images");
+  image_code_.fill(0);
+  for (int t = turns_lo; t <= turns_hi; ++t)
+    for (int sx = -1; sx <= 1; ++sx)
+      for (int sy = -1; sy <= 1; ++sy)
+        for (int sz = -1; sz <= 1; ++sz) {
+          if ((sx && !P.periodic[0]) || (sy && !P.periodic[1]) || (sz && !P.periodic[2])) continue;
+          image_code_[static_cast<std::size_t>(((t + 1) * 3 + sx + 1) * 9 + (sy + 1) * 3 + sz + 1)] =
+              static_cast<std::uint8_t>(image_code_search(P, t, sx, sy, sz));
+        }
+}
+
+namespace {
+// Code of the image with sector turn t and shifts s (must match update_images_'s enumeration).
+int image_code_search(const Periodicity& P, int t, int sx, int sy, int sz) {
+  if (!t && !sx && !sy && !sz) return 0;
+  int code = 1;
+  const int turns_lo = P.sector ? -1 : 0, turns_hi = P.sector ? 1 : 0;
+  for (int tt = turns_lo; tt <= turns_hi; ++tt)
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c) {
+          if ((a && !P.periodic[0]) || (b && !P.periodic[1]) || (c && !P.periodic[2])) continue;
+          if (!tt && !a && !b && !c) continue;
+          if (tt == t && a == sx && b == sy && c == sz) return code;
+          ++code;
+        }
+  throw std::logic_error("image_code: no such image");
+}
+}  // namespace
+
+void System::kick_drift() {
+  const double dt = settings.dt_s, h = 0.5 * dt;
+  Particles& p = particles;
+  const std::size_t n = p.size();
+  double* __restrict x = p.position_m.data()->data();
+  double* __restrict v = p.velocity_m_s.data()->data();
+  double* __restrict w = p.angular_velocity_rad_s.data()->data();
+  double* __restrict f = p.force_N.data()->data();
+  double* __restrict t = p.torque_Nm.data()->data();
+  const double* __restrict xb = position_at_build_m_.data()->data();
+  const double* __restrict inv_m = p.inv_mass_1_kg.data();
+  const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
+  const double* __restrict mass = p.mass_kg.data();
+  const std::uint8_t* __restrict flags = p.flags.data();
+  const double g[3] = {settings.gravity_m_s2.x(), settings.gravity_m_s2.y(), settings.gravity_m_s2.z()};
+  double max_d2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t fl = flags[i];
+    const double hm = h * inv_m[i], hi = h * inv_i[i];
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t c = 3 * i + static_cast<std::size_t>(a);
+      if (!(fl & (1u << a))) v[c] += hm * f[c];
+      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
+      x[c] += dt * v[c];
+      const double d = x[c] - xb[c];
+      d2 += d * d;
+      // The forces of this step are used up: start the next evaluation from gravity (fused clear_forces).
+      f[c] = mass[i] * g[a];
+      t[c] = 0.0;
+    }
+    max_d2 = std::max(max_d2, d2);
+  }
+  if (max_displacement2_m2_ != std::numeric_limits<double>::infinity()) max_displacement2_m2_ = max_d2;
+  for (std::size_t k = 0; k < walls.size(); ++k) {
+    Wall& wl = walls[k];
+    if (wl.servo) {
+      double speed = wl.servo_gain_m_Ns * (wl.servo_target_N - wl.load_N());
+      speed = std::clamp(speed, -wl.servo_max_speed_m_s, wl.servo_max_speed_m_s);
+      wl.velocity_m_s = speed * wl.normal;
+    }
+    wl.point_m += dt * wl.velocity_m_s;
+    wl.force_N.setZero();
+    wl.torque_Nm.setZero();
+    if (max_displacement2_m2_ != std::numeric_limits<double>::infinity())
+      max_displacement2_m2_ = std::max(max_displacement2_m2_, (wl.point_m - wall_point_at_build_m_[k]).squaredNorm());
+  }
+}
+
+bool System::needs_rebuild() const {
+  const double half_skin = 0.5 * settings.skin_m;
+  return !(max_displacement2_m2_ <= half_skin * half_skin) || pairs.first.size() != particles.size() + 1;
+}
+
+void System::clear_forces() {
+  Particles& p = particles;
+  const Vec3 g = settings.gravity_m_s2;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.force_N[i] = p.mass_kg[i] * g;
+    p.torque_Nm[i].setZero();
+  }
+  for (Wall& w : walls) {
+    w.force_N.setZero();
+    w.torque_Nm.setZero();
+  }
+}
+
+void System::kick() {
+  const double h = 0.5 * settings.dt_s;
+  Particles& p = particles;
+  const std::size_t n = p.size();
+  double* __restrict v = p.velocity_m_s.data()->data();
+  double* __restrict w = p.angular_velocity_rad_s.data()->data();
+  const double* __restrict f = p.force_N.data()->data();
+  const double* __restrict t = p.torque_Nm.data()->data();
+  const double* __restrict inv_m = p.inv_mass_1_kg.data();
+  const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
+  const std::uint8_t* __restrict flags = p.flags.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t fl = flags[i];
+    const double hm = h * inv_m[i], hi = h * inv_i[i];
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t c = 3 * i + static_cast<std::size_t>(a);
+      if (!(fl & (1u << a))) v[c] += hm * f[c];
+      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
+    }
+  }
+}
+
+void System::finish_step() {
+  ++step;
+  time_s += settings.dt_s;
+}
+
+// Periodic wrapping (only at rebuilds, so image codes stay valid between rebuilds). Sector wraps rotate
+// position, velocity and spin; `sector_turns[i]` records the rotation applied so the history of contacts
+// referenced to particle i can be rotated with it.
+void System::wrap_(std::vector<std::int8_t>& sector_turns) {
+  Particles& p = particles;
+  const Periodicity& P = periodicity;
+  sector_turns.assign(p.size(), 0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    Vec3& x = p.position_m[i];
+    for (int d = 0; d < 3; ++d) {
+      if (!P.periodic[d]) continue;
+      const double L = P.hi[d] - P.lo[d];
+      if (x[d] < P.lo[d]) x[d] += L;
+      else if (x[d] >= P.hi[d]) x[d] -= L;
+      if (!(x[d] >= P.lo[d] && x[d] < P.hi[d])) {
+        std::ostringstream os;
+        os << "particle id " << p.id[i] << " moved more than one periodic length (" << x[d] << " m in dim " << d << ")";
+        throw std::runtime_error(os.str());
+      }
+    }
+    if (P.sector) {
+      for (int guard = 0; guard < 4; ++guard) {
+        const Vec3 r = x - P.axis_point_m;
+        double rel = std::atan2(r.y(), r.x()) - P.sector_start_rad;
+        rel -= 2.0 * std::numbers::pi * std::floor(rel / (2.0 * std::numbers::pi));  // [0, 2 pi)
+        if (rel < P.sector_angle_rad) break;
+        const int turn = (rel - P.sector_angle_rad < 2.0 * std::numbers::pi - rel) ? -1 : 1;
+        const Mat3 R = rotation_about_z(turn * P.sector_angle_rad);
+        x = R * r + P.axis_point_m;
+        p.velocity_m_s[i] = R * p.velocity_m_s[i];
+        p.angular_velocity_rad_s[i] = R * p.angular_velocity_rad_s[i];
+        sector_turns[i] = static_cast<std::int8_t>(sector_turns[i] + turn);
+      }
+    }
+  }
+}
+
+void System::check_domain_() const {
+  const Particles& p = particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Vec3& x = p.position_m[i];
+    bool ok = x.allFinite() && p.velocity_m_s[i].allFinite();
+    for (int d = 0; d < 3 && ok; ++d)
+      if (!periodicity.periodic[d]) ok = x[d] >= settings.domain_lo[d] && x[d] <= settings.domain_hi[d];
+    if (!ok) {
+      std::ostringstream os;
+      os << "particle id " << p.id[i] << " left the domain or became non-finite at step " << step << ": x = ("
+         << x.x() << ", " << x.y() << ", " << x.z() << ") m";
+      throw std::runtime_error(os.str());
+    }
+  }
+}
+
+void System::apply_permutation_(const std::vector<std::int32_t>& new_to_old) {
+  Particles& p = particles;
+  auto permute = [&](auto& a) {
+    using V = std::decay_t<decltype(a)>;
+    V b(a.size());
+    for (std::size_t k = 0; k < new_to_old.size(); ++k) b[k] = a[static_cast<std::size_t>(new_to_old[k])];
+    a.swap(b);
+  };
+  permute(p.id); permute(p.position_m); permute(p.velocity_m_s); permute(p.angular_velocity_rad_s);
+  permute(p.force_N); permute(p.torque_Nm); permute(p.radius_m); permute(p.mass_kg); permute(p.inv_mass_1_kg);
+  permute(p.inv_inertia_1_kgm2); permute(p.material); permute(p.flags);
+  for (std::size_t k = 0; k < p.size(); ++k) id_to_index_[static_cast<std::size_t>(p.id[k])] = static_cast<std::int32_t>(k);
+}
+
+namespace {
+struct Grid {
+  Vec3 lo;
+  double inv_cell = 1.0;
+  int n[3] = {1, 1, 1};
+  int cell(const Vec3& x) const {
+    int c[3];
+    for (int d = 0; d < 3; ++d) c[d] = std::clamp(static_cast<int>((x[d] - lo[d]) * inv_cell), 0, n[d] - 1);
+    return (c[2] * n[1] + c[1]) * n[0] + c[0];
+  }
+};
+
+Grid make_grid(const std::vector<Vec3>& pts, double cell_size, std::size_t n_particles) {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Vec3& x : pts) { lo = lo.cwiseMin(x); hi = hi.cwiseMax(x); }
+  if (pts.empty()) { lo.setZero(); hi.setZero(); }
+  Grid g;
+  g.lo = lo;
+  // Bound the number of cells (sparse systems) so the grid never dominates memory.
+  const double max_cells = 8.0 * static_cast<double>(n_particles) + 27.0;
+  for (;;) {
+    double total = 1.0;
+    for (int d = 0; d < 3; ++d) {
+      g.n[d] = std::max(1, static_cast<int>(std::floor((hi[d] - lo[d]) / cell_size)));
+      total *= g.n[d];
+    }
+    if (total <= max_cells) break;
+    cell_size *= 1.26;
+  }
+  // Cells are at least cell_size wide: extend the last cell rather than shrinking cells below the cutoff.
+  g.inv_cell = 1.0 / cell_size;
+  return g;
+}
+
+double wall_distance(const Wall& w, const Vec3& x) {
+  const Vec3 r = x - w.point_m;
+  if (w.shape == WallShape::Plane) return r.dot(w.normal);
+  const double rho = (r - r.dot(w.normal) * w.normal).norm();
+  return w.shape == WallShape::CylinderInside ? w.radius_m - rho : rho - w.radius_m;
+}
+
+}  // namespace
+
+void System::rebuild_neighbours() {
+  const auto t0 = std::chrono::steady_clock::now();
+  Particles& p = particles;
+  const std::size_t n = p.size();
+
+  std::vector<std::int8_t> turns;
+  wrap_(turns);
+  check_domain_();
+
+  // 1. Collect the live histories keyed by ids (the indices are about to change).
+  std::vector<std::int64_t>& rec_owner = scratch_.rec_owner;  // id of i
+  std::vector<HistoryRecord>& recs = scratch_.recs;
+  rec_owner.clear();
+  recs.clear();
+  const std::size_t old_n = pairs.first.empty() ? 0 : pairs.first.size() - 1;
+  for (std::size_t i = 0; i < old_n; ++i)
+    for (std::int32_t k = pairs.first[i]; k < pairs.first[i + 1]; ++k) {
+      if (!pairs.touching[static_cast<std::size_t>(k)]) continue;
+      HistoryRecord r{p.id[static_cast<std::size_t>(pairs.j[static_cast<std::size_t>(k)])], pairs.history[static_cast<std::size_t>(k)]};
+      if (turns[i]) rotate_history(r.history, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
+      rec_owner.push_back(p.id[i]);
+      recs.push_back(r);
+    }
+  std::vector<std::int64_t>& wrec_owner = scratch_.wrec_owner;
+  std::vector<HistoryRecord>& wrecs = scratch_.wrecs;
+  wrec_owner.clear();
+  wrecs.clear();
+  for (std::size_t k = 0; k < wall_contacts.size(); ++k) {
+    if (!wall_contacts.touching[k]) continue;
+    const auto i = static_cast<std::size_t>(wall_contacts.particle[k]);
+    HistoryRecord r{wall_contacts.wall[k], wall_contacts.history[k]};
+    if (turns[i]) rotate_history(r.history, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
+    wrec_owner.push_back(p.id[i]);
+    wrecs.push_back(r);
+  }
+
+  double r_max = 0.0;
+  for (double r : p.radius_m) r_max = std::max(r_max, r);
+  const double reach = 2.0 * r_max + max_interaction_range_m + settings.skin_m;  // list cutoff for any pair
+  for (int d = 0; d < 3; ++d)
+    if (periodicity.periodic[d] && periodicity.hi[d] - periodicity.lo[d] <= 2.0 * reach)
+      throw std::invalid_argument("periodic length in dim " + std::to_string(d) + " must exceed twice the neighbour cutoff");
+
+  // 2. Spatial re-sort in cell order (better cache locality in the force loop).
+  if (n > 0 && settings.resort_every_rebuilds > 0 && rebuild_count % settings.resort_every_rebuilds == 0) {
+    const Grid g = make_grid(p.position_m, reach, n);
+    const std::size_t ncell = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
+    std::vector<std::int32_t> cell(n), order(n), start(ncell + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      cell[i] = g.cell(p.position_m[i]);
+      ++start[static_cast<std::size_t>(cell[i]) + 1];
+    }
+    for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+    for (std::size_t i = 0; i < n; ++i) order[static_cast<std::size_t>(start[static_cast<std::size_t>(cell[i])]++)] = static_cast<std::int32_t>(i);
+    apply_permutation_(order);  // stable counting sort: deterministic
+  }
+
+  // 3. Ghost images of particles near periodic boundaries, then cell binning of owned + ghost entries.
+  const Periodicity& P = periodicity;
+  std::vector<Vec3>& epos = scratch_.epos;
+  std::vector<std::int32_t>& eowner = scratch_.eowner;
+  std::vector<std::uint8_t>& ecode = scratch_.ecode;
+  epos.assign(p.position_m.begin(), p.position_m.end());
+  eowner.resize(n);
+  ecode.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) eowner[i] = static_cast<std::int32_t>(i);
+  const bool any_periodic = P.sector || P.periodic[0] || P.periodic[1] || P.periodic[2];
+  if (any_periodic) {
+    const double a0 = P.sector_start_rad, a1 = P.sector_start_rad + P.sector_angle_rad;
+    const Vec3 n_lo(-std::sin(a0), std::cos(a0), 0.0), n_hi(std::sin(a1), -std::cos(a1), 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3& x = p.position_m[i];
+      int opts[4][3], nopt[4];
+      for (int d = 0; d < 3; ++d) {
+        nopt[d] = 1; opts[d][0] = 0;
+        if (!P.periodic[d]) continue;
+        if (x[d] < P.lo[d] + reach) opts[d][nopt[d]++] = 1;
+        if (x[d] >= P.hi[d] - reach) opts[d][nopt[d]++] = -1;
+      }
+      nopt[3] = 1; opts[3][0] = 0;
+      if (P.sector) {
+        const Vec3 r = x - P.axis_point_m;
+        if (r.dot(n_lo) < reach) opts[3][nopt[3]++] = 1;
+        if (r.dot(n_hi) < reach) opts[3][nopt[3]++] = -1;
+      }
+      for (int a = 0; a < nopt[3]; ++a)
+        for (int bx = 0; bx < nopt[0]; ++bx)
+          for (int by = 0; by < nopt[1]; ++by)
+            for (int bz = 0; bz < nopt[2]; ++bz) {
+              const int code = image_code_[static_cast<std::size_t>(((opts[3][a] + 1) * 3 + opts[0][bx] + 1) * 9 +
+                                                                    (opts[1][by] + 1) * 3 + opts[2][bz] + 1)];
+              if (!code) continue;
+              epos.push_back(images_[static_cast<std::size_t>(code)].apply(x));
+              eowner.push_back(static_cast<std::int32_t>(i));
+              ecode.push_back(static_cast<std::uint8_t>(code));
+            }
+    }
+  }
+  const Grid g = make_grid(epos, reach, epos.size());
+  const int ncell = g.n[0] * g.n[1] * g.n[2];
+  std::vector<std::int32_t>& cell_start = scratch_.cell_start;
+  std::vector<std::int32_t>& ecell = scratch_.ecell;
+  std::vector<std::int32_t>& sorted = scratch_.sorted;
+  cell_start.assign(static_cast<std::size_t>(ncell) + 1, 0);
+  ecell.resize(epos.size());
+  sorted.resize(epos.size());
+  for (std::size_t e = 0; e < epos.size(); ++e) {
+    ecell[e] = g.cell(epos[e]);
+    ++cell_start[static_cast<std::size_t>(ecell[e]) + 1];
+  }
+  for (int c = 0; c < ncell; ++c) cell_start[static_cast<std::size_t>(c) + 1] += cell_start[static_cast<std::size_t>(c)];
+  {
+    std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t e = 0; e < epos.size(); ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
+  }
+
+  // 4. Half list: pair (i, j) kept from the particle with the smaller id; full 27-cell stencil.
+  PairList& np = scratch_.pairs;  // double buffer: no allocation once the capacity is reached
+  np.first.assign(n + 1, 0);
+  np.j.clear();
+  np.image.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 xi = p.position_m[i];
+    const double ri = p.radius_m[i];
+    const std::int64_t idi = p.id[i];
+    const int c = ecell[i];
+    const int cx = c % g.n[0], cy = (c / g.n[0]) % g.n[1], cz = c / (g.n[0] * g.n[1]);
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= g.n[2]) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= g.n[1]) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= g.n[0]) continue;
+          const int cc = (z * g.n[1] + y) * g.n[0] + x;
+          for (std::int32_t s = cell_start[static_cast<std::size_t>(cc)]; s < cell_start[static_cast<std::size_t>(cc) + 1]; ++s) {
+            const auto e = static_cast<std::size_t>(sorted[static_cast<std::size_t>(s)]);
+            const auto j = static_cast<std::size_t>(eowner[e]);
+            if (p.id[j] <= idi) continue;
+            const double cut = ri + p.radius_m[j] + max_interaction_range_m + settings.skin_m;
+            if ((xi - epos[e]).squaredNorm() >= cut * cut) continue;
+            np.j.push_back(static_cast<std::int32_t>(j));
+            np.image.push_back(ecode[e]);
+          }
+        }
+      }
+    }
+    np.first[i + 1] = static_cast<std::int32_t>(np.j.size());
+  }
+  np.touching.assign(np.j.size(), 0);
+  np.history.assign(np.j.size(), ContactHistory{});
+
+  // 5. Carry the histories over: records grouped by the new index of their reference particle.
+  auto group = [&](const std::vector<std::int64_t>& owner, std::vector<std::int32_t>& start, std::vector<std::int32_t>& idx) {
+    start.assign(n + 1, 0);
+    for (std::int64_t id : owner) ++start[static_cast<std::size_t>(index_of(id)) + 1];
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    idx.assign(owner.size(), 0);
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t r = 0; r < owner.size(); ++r) idx[static_cast<std::size_t>(fill[static_cast<std::size_t>(index_of(owner[r]))]++)] = static_cast<std::int32_t>(r);
+  };
+  std::vector<std::int32_t>& rstart = scratch_i_;
+  std::vector<std::int32_t>& ridx = scratch_j_;
+  group(rec_owner, rstart, ridx);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (rstart[i] == rstart[i + 1]) continue;
+    for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
+      const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
+      for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
+        const HistoryRecord& rec = recs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
+        if (rec.partner != idj) continue;
+        np.history[static_cast<std::size_t>(k)] = rec.history;
+        np.touching[static_cast<std::size_t>(k)] = 1;
+        break;
+      }
+    }
+  }
+  std::swap(pairs, np);
+
+  // 6. Particle-wall candidates and their histories.
+  WallList& nw = scratch_.walls;
+  nw.particle.clear();
+  nw.wall.clear();
+  nw.touching.clear();
+  nw.history.clear();
+  group(wrec_owner, rstart, ridx);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double cut = p.radius_m[i] + max_interaction_range_m + settings.skin_m;
+    for (std::size_t w = 0; w < walls.size(); ++w) {
+      if (wall_distance(walls[w], p.position_m[i]) >= cut) continue;
+      ContactHistory h{};
+      std::uint8_t touching = 0;
+      for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
+        const HistoryRecord& rec = wrecs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
+        if (rec.partner != static_cast<std::int64_t>(w)) continue;
+        h = rec.history;
+        touching = 1;
+        break;
+      }
+      nw.particle.push_back(static_cast<std::int32_t>(i));
+      nw.wall.push_back(static_cast<std::int32_t>(w));
+      nw.touching.push_back(touching);
+      nw.history.push_back(h);
+    }
+  }
+  std::swap(wall_contacts, nw);
+
+  position_at_build_m_.assign(p.position_m.begin(), p.position_m.end());
+  wall_point_at_build_m_.resize(walls.size());
+  for (std::size_t w = 0; w < walls.size(); ++w) wall_point_at_build_m_[w] = walls[w].point_m;
+  max_displacement2_m2_ = 0.0;
+  record_valid = false;
+  ++rebuild_count;
+  rebuild_wall_time_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double System::kinetic_energy_J() const {
+  const Particles& p = particles;
+  double e = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    e += 0.5 * p.mass_kg[i] * p.velocity_m_s[i].squaredNorm() +
+         0.5 / p.inv_inertia_1_kgm2[i] * p.angular_velocity_rad_s[i].squaredNorm();
+  return e;
+}
+
+Vec3 System::linear_momentum_kg_m_s() const {
+  Vec3 m = Vec3::Zero();
+  for (std::size_t i = 0; i < particles.size(); ++i) m += particles.mass_kg[i] * particles.velocity_m_s[i];
+  return m;
+}
+
+Vec3 System::angular_momentum_kg_m2_s(const Vec3& c) const {
+  const Particles& p = particles;
+  Vec3 L = Vec3::Zero();
+  for (std::size_t i = 0; i < p.size(); ++i)
+    L += p.mass_kg[i] * (p.position_m[i] - c).cross(p.velocity_m_s[i]) + p.angular_velocity_rad_s[i] / p.inv_inertia_1_kgm2[i];
+  return L;
+}
+
+double System::coordination_number() const {
+  const Particles& p = particles;
+  if (p.size() == 0 || pairs.first.size() != p.size() + 1) return 0.0;
+  std::size_t touching = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::int32_t k = pairs.first[i]; k < pairs.first[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(pairs.j[static_cast<std::size_t>(k)]);
+      const Vec3 xj = images_[pairs.image[static_cast<std::size_t>(k)]].apply(p.position_m[j]);
+      const double rs = p.radius_m[i] + p.radius_m[j];
+      if ((p.position_m[i] - xj).squaredNorm() < rs * rs) ++touching;
+    }
+  return 2.0 * static_cast<double>(touching) / static_cast<double>(p.size());
+}
+
+std::vector<ContactView> System::contacts() const {
+  std::vector<ContactView> out;
+  if (!record_valid) return out;
+  for (std::size_t i = 0; i + 1 < pairs.first.size(); ++i)
+    for (std::int32_t kk = pairs.first[i]; kk < pairs.first[i + 1]; ++kk) {
+      const auto k = static_cast<std::size_t>(kk);
+      if (!pairs.touching[k]) continue;
+      out.push_back({static_cast<std::int32_t>(i), pairs.j[k], pairs.image[k], record.normal_force_N[k],
+                     record.tangential_force_N[k], record.overlap_m[k], record.force_on_i_N[k]});
+    }
+  return out;
+}
+
+}  // namespace rstdem::dem

@@ -1,0 +1,116 @@
+#pragma once
+// Model vs measurement, point by point (issue 6): reads two `rstdem analyse` outputs (docs/results-format.md),
+// matches shear points by (consolidation_time_h, sigma_pre_Pa, sigma_sh_Pa) and groups by (time, sigma_pre),
+// and reports residuals, CI coverage and error metrics (definitions: docs/calibration.md, "Compare").
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rstdem/pipeline/evaluator.hpp"
+
+namespace rstdem::pipeline {
+
+struct Interval {
+  double low = 0.0;
+  double high = 0.0;
+  bool contains(double v) const { return v >= low && v <= high; }
+};
+
+/// A measured (or simulated) shear point: mean over replicates with its spread.
+struct MeasuredPoint {
+  TestCondition condition;
+  double mean_Pa = 0.0;
+  std::optional<double> std_Pa;  // replicate standard deviation (null when n = 1)
+  int n = 1;
+  std::optional<Interval> ci80_Pa;
+  std::optional<Interval> ci95_Pa;
+};
+
+/// A derived per-group quantity (tau_c_Pa, phi_lin_deg, sigma_c_Pa, ff_c, ...).
+struct GroupQuantity {
+  double consolidation_time_h = 0.0;
+  double sigma_pre_Pa = 0.0;
+  std::string quantity;
+  std::optional<double> mean, std;
+  int n = 0;
+  std::optional<Interval> ci80, ci95;
+};
+
+struct AnalysisSummary {
+  std::vector<MeasuredPoint> shear_points;
+  std::vector<GroupQuantity> derived;
+  std::vector<std::string> warnings;
+};
+
+/// Reads DIR/summary.json (or the file itself). Shear points whose mean is null are skipped with a warning.
+AnalysisSummary read_summary(const std::filesystem::path& dir_or_file);
+AnalysisSummary parse_summary(const nlohmann::json& j);
+
+/// The normalising standard deviation s_i = max(std_i, relative * |mean_i|, absolute): a floor keeps points with
+/// n = 1 or (by chance) near-identical replicates from dominating the normalised error.
+struct StdFloor {
+  double relative = 0.02;  // 2 % of the measured mean, the order of RST repeatability (Schulze)
+  double absolute = 1.0;   // in the quantity's unit (Pa for stresses)
+};
+double normalising_std(double mean, std::optional<double> std, const StdFloor& floor);
+StdFloor default_floor(const std::string& quantity);  // Pa: 1 Pa, deg: 0.1 deg, ff_c: 0.01
+
+struct PointComparison {
+  std::string label;
+  double consolidation_time_h = 0, sigma_pre_Pa = 0, sigma_sh_Pa = 0;
+  std::string quantity = "tau_sh_Pa";  // for derived rows: the quantity name
+  double measured = 0.0;
+  std::optional<double> measured_std;
+  std::optional<Interval> ci80, ci95;
+  std::optional<double> model;           // empty = unmatched
+  std::optional<double> model_std;
+  double residual = 0.0;                 // measured - model
+  double normalised_residual = 0.0;      // residual / s_i
+  double s_norm = 0.0;                   // the s_i used
+  std::optional<bool> outside_ci80, outside_ci95;  // empty when the CI is unknown
+};
+
+/// Error metrics over the matched rows:
+///  rmse = sqrt(mean(r_i^2)); nrmse = sqrt(mean((r_i/s_i)^2)) with s_i = normalising_std(); fraction_outside_ci80 =
+///  share of rows with a known 80 % CI whose model value lies outside it.
+struct ErrorMetrics {
+  std::size_t n = 0;
+  double rmse = 0.0;
+  double nrmse = 0.0;
+  std::size_t n_ci80 = 0, n_outside_ci80 = 0, n_ci95 = 0, n_outside_ci95 = 0;
+  double fraction_outside_ci80 = 0.0;
+  double fraction_outside_ci95 = 0.0;
+};
+
+struct Comparison {
+  std::vector<PointComparison> points;   // measured shear points, matched or not (model empty)
+  std::vector<PointComparison> derived;  // per-group quantities
+  ErrorMetrics shear;
+  std::map<std::string, ErrorMetrics> derived_metrics;
+  std::vector<std::string> unmatched_measured;  // measured labels without a model value
+  std::vector<std::string> unmatched_model;     // model labels without a measurement
+  std::vector<std::string> warnings;
+};
+
+/// The derived quantities compared (those the calibration literature targets).
+const std::vector<std::string>& compared_quantities();  // tau_c_Pa, phi_lin_deg, sigma_c_Pa, ff_c
+
+Comparison compare_summaries(const AnalysisSummary& measured, const AnalysisSummary& model);
+/// Measured points vs model values in the same order (empty optional = no model value).
+Comparison compare_points(const std::vector<MeasuredPoint>& measured, const std::vector<std::optional<double>>& model);
+ErrorMetrics metrics(const std::vector<PointComparison>& rows);
+/// nrmse of model values against measured points (definition as ErrorMetrics::nrmse, Pa floor).
+double nrmse(const std::vector<MeasuredPoint>& measured, const std::vector<double>& model);
+
+nlohmann::json to_json(const Comparison& c);
+/// Writes DIR/comparison.json and DIR/comparison.csv (columns: docs/calibration.md).
+void write_comparison(const Comparison& c, const std::filesystem::path& out_dir, const nlohmann::json& provenance = {});
+
+/// Condition label used in comparison.csv, e.g. "t0.5h_pre4000Pa_sh1600Pa".
+std::string condition_label(double t_h, double sigma_pre_Pa, double sigma_sh_Pa);
+
+}  // namespace rstdem::pipeline

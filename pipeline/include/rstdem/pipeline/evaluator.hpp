@@ -1,0 +1,145 @@
+#pragma once
+// The model-evaluator abstraction: a parameter set + a list of test conditions -> simulated shear stresses.
+// Compare, calibrate and diagnose are written against ModelEvaluator only, so the DEM replay of the shear cell
+// plugs in by deriving from it (docs/calibration.md, "Plugging in the DEM replay").
+#include <cstddef>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rstdem::pipeline {
+
+/// One shear point of a ring shear test programme (Schulze procedure: preshear at sigma_pre, optional time
+/// consolidation at storage_stress for consolidation_time_h, then shear to failure at sigma_sh).
+struct TestCondition {
+  double consolidation_time_h = 0.0;
+  double sigma_pre_Pa = 4000.0;
+  double sigma_sh_Pa = 0.0;
+  /// Normal stress during time consolidation (the bench); Kalpoe (2024) consolidates at sigma_1 = 8611 Pa.
+  double storage_stress_Pa = 8611.0;
+  /// Moisture content of the sample (wt%); empty = ambient/unknown (the evaluator uses its own default).
+  std::optional<double> moisture_wt_pct;
+
+  /// Short, unique, human-readable label, e.g. "t0.5h_pre4000Pa_sh1600Pa" (+ "_w4wt%" when moisture is set).
+  std::string label() const;
+  /// The replay group this point belongs to (see ModelEvaluator::n_runs): everything except sigma_sh.
+  std::string group_key() const;
+};
+
+/// A named model parameter (a canonical config key such as "material.static_friction").
+struct ParameterSpec {
+  std::string name;
+  std::string unit;  // "-" for dimensionless
+  double lower = 0.0;
+  double upper = 1.0;
+  bool log_scale = false;  // search/sample uniformly in log10 (surface energies, pull-off forces span decades)
+};
+
+/// Values by config key. Keys the evaluator does not receive take the evaluator's defaults.
+using ParameterSet = std::map<std::string, double>;
+
+/// An ordered list of free parameters with a map to/from the unit cube (log-scaled where flagged); optimisers,
+/// surrogates and designs work in the unit cube so that parameters of very different scale are comparable.
+class ParameterSpace {
+ public:
+  ParameterSpace() = default;
+  explicit ParameterSpace(std::vector<ParameterSpec> specs);
+  std::size_t size() const { return specs_.size(); }
+  const ParameterSpec& operator[](std::size_t i) const { return specs_[i]; }
+  const std::vector<ParameterSpec>& specs() const { return specs_; }
+  std::size_t index(const std::string& name) const;  // throws if absent
+  double to_unit(std::size_t i, double value) const;
+  double from_unit(std::size_t i, double u) const;
+  std::vector<double> to_unit(const ParameterSet& p) const;
+  /// Writes the free parameters (from unit coordinates, clamped to [0,1]) over a copy of `base`.
+  ParameterSet from_unit(const std::vector<double>& u, const ParameterSet& base = {}) const;
+  void push_back(ParameterSpec s) { specs_.push_back(std::move(s)); }
+
+ private:
+  std::vector<ParameterSpec> specs_;
+};
+
+/// What one evaluation returns: tau_sh per condition, and tau_pre (steady-state preshear stress) per condition
+/// when the evaluator provides it (empty otherwise).
+struct Evaluation {
+  std::vector<double> tau_sh_Pa;
+  std::vector<double> tau_pre_Pa;
+};
+
+/// A model of the shear cell. Derived classes implement do_evaluate(); evaluate() counts the cost.
+///
+/// Cost unit, n_runs(): one *DEM-equivalent run* = one replay of (parameter set, replay group), where a replay
+/// group is a distinct (consolidation_time_h, sigma_pre_Pa, storage_stress_Pa, moisture) combination. The DEM
+/// replay fills and preshears the cell to steady state (and ages it) once per group, checkpoints, and shears each
+/// sigma_sh level from that checkpoint: the preshear + consolidation dominates the cost, so a whole yield locus
+/// counts as one run. (Kalpoe 2024 counts every sigma_sh separately: multiply by the number of sigma_sh levels to
+/// compare with her 30 simulations per stress.)
+class ModelEvaluator {
+ public:
+  virtual ~ModelEvaluator() = default;
+  std::vector<double> evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
+    return evaluate_full(p, conditions).tau_sh_Pa;
+  }
+  Evaluation evaluate_full(const ParameterSet& p, const std::vector<TestCondition>& conditions);
+  std::size_t n_runs() const { return n_runs_; }
+  std::size_t n_calls() const { return n_calls_; }
+  void reset_counters() { n_runs_ = n_calls_ = 0; }
+  /// Human-readable identification, written into result files (e.g. "analytic reference cell (test stand-in)").
+  virtual std::string description() const = 0;
+  /// Values used for keys absent from a ParameterSet (the "current model").
+  virtual ParameterSet defaults() const = 0;
+
+  static std::size_t count_groups(const std::vector<TestCondition>& conditions);
+
+ protected:
+  virtual Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) = 0;
+
+ private:
+  std::size_t n_runs_ = 0;
+  std::size_t n_calls_ = 0;
+};
+
+/// AnalyticCellEvaluator: a closed-form, Mohr-Coulomb-type *stand-in* for the DEM replay, for tests and fast demos.
+/// It is NOT the physics model; each term only mimics the yield-locus signature that the corresponding contact
+/// effect has in DEM and experiments (calibration-and-diagnosis.md, section 5):
+///   tau_sh = tan_phi(mu, mu_r) * sigma_sh                                     friction: slope, saturating in mu
+///          + k_r * mu_r * sigma_sh * (1 - sigma_sh/sigma_pre)                  rolling resistance: extra peak
+///                                                                              strength of the over-consolidated bed
+///          + k_g * gamma * [((sigma_sh + sigma_a)/sigma_ref)^(2/3)             surface energy: adhesion ~ Hertz
+///                           + Lambda(lambda_p) * sigma_pre/sigma_ref]          contact area; plastic flattening
+///                                                                              under preshear (EEPA), Lambda=l/(1-l)
+///          + k_f * f0                                                          constant pull-off: offset
+///          + k_lb * gamma_lv * cos(theta) * w/(w + w_half)                     liquid bridges: P-independent
+///                                                                              cohesion saturating in moisture
+///                                                                              (Badetti 2018, Richefeu 2006)
+///          + k_g * dgamma_age * (1 - exp(-t/t_age)) * (sigma_store/sigma_ref)^(2/3)  contact ageing: grows and
+///                                                                              saturates with storage time
+/// tau_pre is the same expression at sigma_sh = sigma_pre. All amplitudes are linear in their parameter, so a
+/// signature's shape does not depend on the on-value used to compute it.
+class AnalyticCellEvaluator : public ModelEvaluator {
+ public:
+  AnalyticCellEvaluator() = default;
+  std::string description() const override;
+  ParameterSet defaults() const override;
+  /// Closed form for one condition (does not count runs; for tests of the stand-in itself).
+  static double tau_sh(const ParameterSet& full, const TestCondition& c);
+  static double tau_pre(const ParameterSet& full, const TestCondition& c);
+
+  // Parameter keys understood (the canonical config keys of the effect registry, effects.hpp).
+  static constexpr const char* kMu = "material.static_friction";
+  static constexpr const char* kGamma = "material.surface_energy_J_m2";
+  static constexpr const char* kPullOff = "material.pull_off_force_N";
+  static constexpr const char* kPlasticity = "material.plasticity_ratio";
+  static constexpr const char* kRolling = "material.rolling_friction";
+  static constexpr const char* kSurfaceTension = "contact.liquid_bridge.surface_tension_N_m";
+  static constexpr const char* kContactAngle = "contact.liquid_bridge.contact_angle_deg";
+  static constexpr const char* kAgeingGain = "contact.ageing.surface_energy_gain_J_m2";
+  static constexpr const char* kAgeingTime = "contact.ageing.time_constant_h";
+  static constexpr const char* kAmbientMoisture = "environment.moisture_wt_pct";
+
+ protected:
+  Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) override;
+};
+
+}  // namespace rstdem::pipeline

@@ -1,0 +1,86 @@
+#pragma once
+// DEM replay of ring shear tests (docs/replay.md): plan -> runs -> curves in the raw export format -> analysis.
+//
+//   rstdem::pipeline::ReplayOptions opt;
+//   opt.out_dir = "out/replay";                                   // curves/, summary.json, replay.h5, work/
+//   const auto plan = rstdem::pipeline::read_plan("data/plans/thesis-yield-locus.ini");
+//   const auto r = rstdem::pipeline::replay("data/configs/fast.ini", {"--material.static_friction", "0.3"}, plan, opt);
+//   for (const auto& p : r.points) std::cout << p.condition.test_id << " " << *p.tau_sh_Pa << " " << *p.tau_pre_Pa << "\n";
+//
+// One preshear per replay group (sigma_pre, and for the "after" method the consolidation time, whose parameters
+// apply from the filling on, as in the thesis); every shear point branches from the group's checkpoint after
+// shear back. Rerunning with the same out_dir resumes: finished points are read back, a point in progress
+// continues from its last checkpoint.
+#include <atomic>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rstdem/rst_analysis/analysis.hpp"
+#include "rstdem/rst_analysis/trial.hpp"
+
+namespace rstdem::pipeline {
+
+/// One replayed test: the set points of a measured trial or of a plan entry.
+struct ReplayCondition {
+  std::string test_id;
+  double sigma_pre_Pa = 0.0;
+  double sigma_sh_Pa = 0.0;
+  double consolidation_time_h = 0.0;
+  double consolidation_stress_Pa = 0.0;   ///< 0: none (yield locus)
+  int replicate = 1;
+  std::string source;                     ///< export file or plan file it came from
+};
+
+struct ReplayPlan {
+  std::string name;
+  std::vector<ReplayCondition> conditions;
+};
+
+/// Test plan INI ([plan] name, sigma_pre_Pa, sigma_sh_Pa = list, consolidation_time_h = list (default 0),
+/// consolidation_stress_Pa (required when a time > 0), replicates); format in docs/replay.md.
+ReplayPlan read_plan(const std::filesystem::path& path);
+/// Plans and/or measured raw exports (detected by content: a plan has a [plan] section); exports contribute their
+/// sigma_pre, sigma_sh, consolidation time and stress, and their test id (prefixed "dem_").
+ReplayPlan load_tests(const std::vector<std::filesystem::path>& inputs);
+
+struct ReplayOptions {
+  std::filesystem::path out_dir;          ///< required: checkpoints live in out_dir/work
+  bool progress = false;                  ///< stage / simulated time / ETA lines on stderr
+  const std::atomic<bool>* interrupt = nullptr;
+  int vtk_every_samples = 0;              ///< > 0: VTK particle frames every N curve samples (out_dir/vtk)
+  bool write_outputs = true;              ///< curves/, summary.json (+ points.csv, qc.csv, analysis.h5), replay.h5
+};
+
+struct ReplayPoint {
+  ReplayCondition condition;
+  std::optional<double> tau_sh_Pa, sigma_sh_Pa, tau_pre_Pa, sigma_pre_Pa;  ///< reduced as `rstdem analyse` does
+  bool steady_state_reached = false;     ///< the DEM preshear met the [procedure] steady-state criterion
+  bool peak_found = false;               ///< the DEM shear stopped on the peak criterion (not the travel limit)
+  double bulk_density_kg_m3 = 0.0;       ///< at the end of preshear
+  double lid_height_m = 0.0;             ///< at the end of preshear
+  double inertial_number_preshear = 0.0, inertial_number_shear = 0.0;
+  double rms_stress_error_preshear_Pa = 0.0;
+  std::size_t particles = 0;
+  std::vector<std::string> failures;     ///< reduction failures (analysis)
+  rst::Trial trial;                      ///< the curve, as written to curves/<test_id>.csv
+};
+
+struct ReplayResult {
+  std::vector<ReplayPoint> points;       ///< in plan order
+  nlohmann::json summary;                ///< the analysis summary (summary.json)
+  double wall_time_s = 0.0;              ///< of this call (resumed parts excluded)
+  std::string config_path;
+};
+
+/// Replays every condition; see the file comment. Throws dem::scenarios::Interrupted when `interrupt` is raised.
+ReplayResult replay(const std::string& config_path, const std::vector<std::string>& overrides, const ReplayPlan& plan,
+                    const ReplayOptions& options);
+
+/// The analysis settings that match the DEM's own criteria ([procedure] steady/peak keys), used for summary.json.
+rst::AnalysisSettings replay_analysis_settings(const std::string& config_path, const std::vector<std::string>& overrides);
+
+}  // namespace rstdem::pipeline

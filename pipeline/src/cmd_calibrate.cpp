@@ -1,0 +1,221 @@
+// rstdem calibrate / rstdem diagnose: calibration and model-discrepancy diagnosis against `rstdem analyse` output.
+// Until the DEM replay evaluator exists, the model is the analytic stand-in: --model analytic:FILE (clearly
+// labelled in every output).
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <iomanip>
+#include <iostream>
+#include <set>
+
+#include <boost/program_options.hpp>
+#include <nlohmann/json.hpp>
+
+#include "rstdem/pipeline/calibrate.hpp"
+#include "rstdem/pipeline/diagnose.hpp"
+
+namespace rstdem::pipeline {
+
+namespace {
+namespace po = boost::program_options;
+using nlohmann::json;
+
+struct ModelSpec {
+  std::unique_ptr<ModelEvaluator> ev;
+  ParameterSet params;
+  ParameterSpace free;
+  std::string label;
+};
+
+// analytic:FILE, FILE = {"parameters": {key: value}, "free": [{"name", "unit", "lower", "upper", "log_scale"}]}
+ModelSpec load_model(const std::string& spec) {
+  const std::string prefix = "analytic:";
+  if (spec.rfind(prefix, 0) != 0)
+    throw std::runtime_error("--model: only 'analytic:FILE' (the analytic stand-in) is available until the DEM replay evaluator lands");
+  ModelSpec m;
+  m.ev = std::make_unique<AnalyticCellEvaluator>();
+  m.label = "analytic stand-in (" + m.ev->description() + ")";
+  const std::string file = spec.substr(prefix.size());
+  json j = json::object();
+  if (!file.empty()) {
+    std::ifstream in(file);
+    if (!in) throw std::runtime_error("cannot open model file " + file);
+    in >> j;
+  }
+  if (j.contains("parameters"))
+    for (const auto& [k, v] : j["parameters"].items()) m.params[k] = v.get<double>();
+  if (j.contains("free")) {
+    for (const auto& f : j["free"])
+      m.free.push_back({f.at("name").get<std::string>(), f.value("unit", "-"), f.at("lower").get<double>(),
+                        f.at("upper").get<double>(), f.value("log_scale", false)});
+  } else {
+    m.free = ParameterSpace({{AnalyticCellEvaluator::kMu, "-", 0.1, 1.0, false}, {AnalyticCellEvaluator::kGamma, "J/m2", 2.0, 10.0, false}});
+  }
+  return m;
+}
+
+void write_json(const std::filesystem::path& p, const json& j) {
+  std::filesystem::create_directories(p.parent_path());
+  std::ofstream f(p);
+  if (!f) throw std::runtime_error("cannot write " + p.string());
+  f << std::setw(2) << j << "\n";
+}
+
+std::vector<double> split_doubles(const std::string& s) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) v.push_back(std::stod(tok));
+  return v;
+}
+}  // namespace
+
+int cmd_calibrate(int argc, char** argv) {
+  std::string measured, model, out, method = "gp", kpi = "1600,3200", xlev = "0.1,0.2,0.4,0.6,0.8,1.0", ylev = "2,4,6,8,10";
+  bool per_time = false;
+  po::options_description opts("rstdem calibrate: fit model parameters to measured shear points\noptions");
+  opts.add_options()("help,h", "this help")("measured", po::value(&measured)->required(), "DIR of `rstdem analyse` (summary.json)")(
+      "model", po::value(&model)->required(), "analytic:FILE (analytic stand-in; FILE: parameters and free parameters, JSON)")(
+      "out", po::value(&out)->required(), "output DIR (calibration.json; grid: contour.json)")(
+      "method", po::value(&method), "gp (GP surrogate + expected improvement, default) | grid (Kalpoe 2024) | lm (direct least squares)")(
+      "per-time", po::bool_switch(&per_time), "gp/lm: one parameter set per consolidation time (as the thesis)")(
+      "kpi-sigma-sh", po::value(&kpi), "grid: the two shear normal stresses whose iso-lines are intersected [Pa]")(
+      "x-levels", po::value(&xlev), "grid: levels of the first free parameter")("y-levels", po::value(&ylev), "grid: levels of the second free parameter");
+  po::variables_map vm;
+  po::store(po::parse_command_line(argc, argv, opts), vm);
+  if (vm.count("help")) {
+    std::cout << opts << "\nSee docs/calibration.md.\n";
+    return 0;
+  }
+  po::notify(vm);
+  auto m = load_model(model);
+  const auto summary = read_summary(measured);
+  const auto pts = with_pooled_std(summary.shear_points);
+  std::cout << "model: " << m.label << "\n";
+  json result;
+  result["evaluator"] = m.label;
+  if (method == "grid") {
+    if (m.free.size() != 2) throw std::runtime_error("grid method needs exactly two free parameters");
+    const auto ks = split_doubles(kpi);
+    if (ks.size() != 2) throw std::runtime_error("--kpi-sigma-sh needs two values");
+    std::map<double, std::vector<double>> targets;
+    double sigma_pre = 0;
+    for (double s : ks)
+      for (const auto& p : summary.shear_points)
+        if (std::abs(p.condition.sigma_sh_Pa - s) < 1e-6 * s) {
+          targets[p.condition.consolidation_time_h].push_back(p.mean_Pa);
+          sigma_pre = p.condition.sigma_pre_Pa;
+        }
+    std::vector<TestCondition> cond;
+    for (double s : ks) {
+      TestCondition c;
+      c.sigma_pre_Pa = sigma_pre;
+      c.sigma_sh_Pa = s;
+      cond.push_back(c);
+    }
+    for (auto it = targets.begin(); it != targets.end();)
+      it = it->second.size() == 2 ? std::next(it) : targets.erase(it);
+    const auto g = evaluate_grid(*m.ev, m.params, {m.free[0].name, split_doubles(xlev)}, {m.free[1].name, split_doubles(ylev)}, cond);
+    const auto res = grid_intersections(g, targets);
+    std::size_t sel = 0;
+    for (std::size_t i = 0; i < res.size(); ++i)
+      if (!res[i].intersections.empty()) sel = i;
+    write_json(std::filesystem::path(out) / "contour.json", contour_json(g, res, sel));
+    result["method"] = "thesis_grid (full grid, bilinear contours, iso-line intersection; Kalpoe 2024)";
+    result["n_dem_runs"] = g.n_dem_runs;
+    result["effects"] = json::array();
+    result["per_time"] = json::array();
+    std::map<std::string, std::array<double, 2>> two;
+    std::vector<double> t_known;
+    for (const auto& r : res) {
+      json t = {{"consolidation_time_h", r.consolidation_time_h}, {"status", r.intersections.empty() ? "no intersection" : "intersection"}};
+      t["intersections"] = json::array();
+      for (const auto& p : r.intersections) t["intersections"].push_back({{m.free[0].name, p[0]}, {m.free[1].name, p[1]}});
+      result["per_time"].push_back(t);
+      std::cout << "t = " << r.consolidation_time_h << " h: " << (r.intersections.empty() ? "no intersection" : "") ;
+      for (const auto& p : r.intersections) std::cout << "(" << p[0] << ", " << p[1] << ") ";
+      std::cout << "\n";
+      if (r.consolidation_time_h > 0 && r.intersections.size() == 1 && t_known.size() < 2) {
+        two[m.free[0].name][t_known.size()] = r.intersections[0][0];
+        two[m.free[1].name][t_known.size()] = r.intersections[0][1];
+        t_known.push_back(r.consolidation_time_h);
+      }
+    }
+    // zeta extrapolation to t = 0 when the 0 h iso-lines do not cross (thesis section 4.4)
+    if (targets.size() == 3 && targets.begin()->first == 0.0 && res.front().intersections.empty() && t_known.size() == 2) {
+      std::vector<double> times;
+      std::vector<std::vector<double>> series(2);
+      for (const auto& [t, v] : targets) {
+        times.push_back(t);
+        series[0].push_back(v[0]);
+        series[1].push_back(v[1]);
+      }
+      const auto z = zeta_extrapolation(times, series, two, {t_known[0], t_known[1]});
+      json zj = {{"zeta_per_stress", z.zeta_per_stress}, {"zeta_mean", z.zeta_mean}};
+      for (const auto& [k, v] : z.value_at_t0) zj["value_at_t0"][k] = v;
+      for (const auto& [k, q] : z.relation) zj["relation"][k] = {{"a", q.a}, {"b", q.b}, {"c", q.c}, {"form", "a t^2 + b t + c, t in h"}};
+      result["zeta_extrapolation"] = zj;
+    }
+    result["parameters"] = json::array();
+    for (std::size_t j = 0; j < 2; ++j) result["parameters"].push_back({{"name", m.free[j].name}, {"unit", m.free[j].unit}});
+  } else {
+    auto run = [&](const std::vector<MeasuredPoint>& sub) {
+      return method == "lm" ? calibrate_least_squares(*m.ev, sub, m.free, m.params) : calibrate_gp(*m.ev, sub, m.free, m.params);
+    };
+    if (method != "gp" && method != "lm") throw std::runtime_error("--method: gp | grid | lm");
+    if (per_time) {
+      std::set<double> times;
+      for (const auto& p : pts) times.insert(p.condition.consolidation_time_h);
+      result["per_time"] = json::array();
+      for (double t : times) {
+        std::vector<MeasuredPoint> sub;
+        for (const auto& p : pts)
+          if (p.condition.consolidation_time_h == t) sub.push_back(p);
+        auto r = to_json(run(sub));
+        r["consolidation_time_h"] = t;
+        result["per_time"].push_back(r);
+      }
+      result["method"] = method + " per consolidation time";
+      result["n_dem_runs"] = m.ev->n_runs();
+    } else {
+      const auto r = run(pts);
+      const json e = result["evaluator"];
+      result = to_json(r);
+      result["evaluator"] = e;
+      for (const auto& p : r.parameters) std::cout << p.name << " = " << p.value << " +- " << p.std.value_or(0) << " " << p.unit << "\n";
+      std::cout << "nrmse " << r.nrmse_before << " -> " << r.nrmse_after << ", collinearity index " << r.collinearity_index << "\n";
+    }
+  }
+  std::cout << "DEM-equivalent runs: " << m.ev->n_runs() << "\n";
+  write_json(std::filesystem::path(out) / "calibration.json", result);
+  return 0;
+}
+
+int cmd_diagnose(int argc, char** argv) {
+  std::string measured, model, out;
+  po::options_description opts("rstdem diagnose: which physical effect does the misfit point to?\noptions");
+  opts.add_options()("help,h", "this help")("measured", po::value(&measured)->required(), "DIR of `rstdem analyse` (summary.json)")(
+      "model", po::value(&model)->required(), "analytic:FILE (analytic stand-in; FILE: parameters and free parameters, JSON)")(
+      "out", po::value(&out)->required(), "output DIR (diagnosis.json)");
+  po::variables_map vm;
+  po::store(po::parse_command_line(argc, argv, opts), vm);
+  if (vm.count("help")) {
+    std::cout << opts << "\nSee docs/calibration.md.\n";
+    return 0;
+  }
+  po::notify(vm);
+  auto m = load_model(model);
+  const auto d = diagnose(*m.ev, read_summary(measured).shear_points, m.free, m.params, EffectRegistry::builtin());
+  std::cout << "model: " << m.label << "\nverdict: " << d.verdict << (d.effect ? " (" + *d.effect + ")" : "") << "\n";
+  for (const auto& c : d.ranking) std::cout << "  " << c.effect << ": " << c.sentence << "\n";
+  for (const auto& t : d.next_tests) std::cout << "  next test: " << t.sentence << "\n";
+  std::cout << "DEM-equivalent runs: " << d.n_dem_runs << "\n";
+  json j = to_json(d);
+  j["evaluator"] = m.label;
+  write_json(std::filesystem::path(out) / "diagnosis.json", j);
+  return 0;
+}
+
+}  // namespace rstdem::pipeline

@@ -1,0 +1,112 @@
+// Generic INI loading: sections from several modules, comments, defaults, overrides, located errors.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "rstdem/common/error.hpp"
+#include "rstdem/common/ini.hpp"
+
+namespace rstdem::ini {
+namespace {
+
+po::options_description module_a() {
+  po::options_description d("[alpha]");
+  d.add_options()("alpha.length_m", po::value<double>(), "length")("alpha.count", po::value<long>()->default_value(3), "count");
+  return d;
+}
+po::options_description module_b() {
+  po::options_description d("[beta]");
+  d.add_options()("beta.name", po::value<std::string>()->default_value("x"), "name")("beta.on", po::value<bool>()->default_value(false), "switch");
+  return d;
+}
+po::options_description schema() {
+  po::options_description all;
+  all.add(module_a()).add(module_b());
+  return all;
+}
+
+struct File {
+  std::string path;
+  explicit File(const std::string& text)
+      : path((std::filesystem::temp_directory_path() /
+              (std::string("ini_test_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".ini")).string()) {
+    std::ofstream(path) << text;
+  }
+  ~File() { std::filesystem::remove(path); }
+};
+
+std::string error_of(const File& f, const std::vector<std::string>& overrides = {}) {
+  try {
+    Config::load(f.path, schema(), overrides);
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    return msg.rfind(f.path, 0) == 0 ? "FILE" + msg.substr(f.path.size()) : msg;
+  }
+  return "no error";
+}
+
+TEST(Ini, ComposedSectionsCommentsAndDefaults) {
+  File f("# comment\n[alpha]\nlength_m = 0.25   # trailing comment\n\n[beta]\non = yes\n");
+  const Config c = Config::load(f.path, schema());
+  EXPECT_EQ(c.get<double>("alpha.length_m"), 0.25);
+  EXPECT_EQ(c.get<long>("alpha.count"), 3);
+  EXPECT_EQ(c.get<std::string>("beta.name"), "x");
+  EXPECT_TRUE(c.get<bool>("beta.on"));
+  EXPECT_TRUE(c.given("alpha.length_m"));
+  EXPECT_FALSE(c.given("alpha.count"));
+  EXPECT_EQ(c.source("alpha.length_m").line, 3);
+  EXPECT_EQ(c.source("beta.on").line, 6);
+}
+
+TEST(Ini, OverridesWinAndAreLocatedOnTheCommandLine) {
+  File f("[alpha]\nlength_m = 0.25\n");
+  const Config c = Config::load(f.path, schema(), {"--alpha.length_m", "2", "--beta.name=y"});
+  EXPECT_EQ(c.get<double>("alpha.length_m"), 2.0);
+  EXPECT_EQ(c.get<std::string>("beta.name"), "y");
+  EXPECT_EQ(c.source("alpha.length_m").file, "command line");
+  EXPECT_NE(error_of(f, {"--alpha.nope", "1"}).find("command line"), std::string::npos);
+  EXPECT_EQ(error_of(f, {"--alpha.count", "many"}).substr(0, 41), "command line: field 'alpha.count': invali");
+}
+
+TEST(Ini, UnknownKeyDuplicateKeyAndSyntaxErrorsHaveLines) {
+  EXPECT_EQ(error_of(File("[alpha]\nlength_m = 1\n\n[beta]\nnmae = z\n")).substr(0, 35), "FILE:5: field 'beta.nmae': unknown ");
+  EXPECT_EQ(error_of(File("[gamma]\nlength_m = 1\n")).substr(0, 40), "FILE:2: field 'gamma.length_m': unknown ");
+  EXPECT_EQ(error_of(File("[alpha]\nlength_m = 1\nlength_m = 2\n")).substr(0, 43), "FILE:3: field 'alpha.length_m': duplicate k");
+  EXPECT_EQ(error_of(File("[alpha]\nlength_m 1\n")).substr(0, 16), "FILE:2: expected");
+  EXPECT_EQ(error_of(File("[alpha]\ncount = 2.5\n")).substr(0, 40), "FILE:2: field 'alpha.count': invalid val");
+}
+
+TEST(Ini, MissingRequiredValueFailsAtUse) {
+  File f("[beta]\non = false\n");
+  const Config c = Config::load(f.path, schema());
+  EXPECT_THROW(c.get<double>("alpha.length_m"), InputError);
+  try {
+    c.fail("beta.on", "bad");
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 2);
+    EXPECT_EQ(e.field(), "beta.on");
+  }
+}
+
+}  // namespace
+}  // namespace rstdem::ini
+
+namespace rstdem::ini {
+namespace {
+TEST(Ini, ToolCommandLineSplitsToolOptionsFromOverrides) {
+  std::string config;
+  po::options_description tool("tool");
+  tool.add_options()("config", po::value(&config), "file")("flag", "a switch");
+  const char* argv[] = {"rstdem x", "--config", "a.ini", "--alpha.length_m", "3", "--flag", "--beta.name=q"};
+  po::variables_map vm;
+  const auto overrides = parse_tool_command_line(7, argv, tool, vm);
+  EXPECT_EQ(config, "a.ini");
+  EXPECT_TRUE(vm.count("flag"));
+  ASSERT_EQ(overrides.size(), 3u);
+  const Config c = Config::load("", schema(), overrides);
+  EXPECT_EQ(c.get<double>("alpha.length_m"), 3.0);
+  EXPECT_EQ(c.get<std::string>("beta.name"), "q");
+}
+}  // namespace
+}  // namespace rstdem::ini

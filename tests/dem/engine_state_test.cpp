@@ -1,0 +1,143 @@
+// Checkpoint/restart identity, history carried across rebuilds and re-sorts, domain errors.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+
+#include "engine_test_util.hpp"
+
+namespace rstdem::dem {
+namespace {
+
+using test::soft_material;
+
+// A settling, frictional bed in a box periodic in x/y with a floor and a moving lid: contacts, wall
+// histories, wraps and re-sorts all happen.
+std::unique_ptr<Simulation> make_bed(std::uint64_t seed) {
+  auto sim = std::make_unique<Simulation>();
+  System& s = sim->system;
+  const Material m = soft_material(0.3, 0.5);
+  s.materials = {inertia_of(m)};
+  s.settings.dt_s = 1e-5;
+  s.settings.skin_m = 0.4e-3;
+  s.settings.resort_every_rebuilds = 2;
+  const Vec3 lo(0, 0, 0), hi(0.012, 0.012, 0.03);
+  s.set_box_periodicity({true, true, false}, lo, hi);
+  test::random_gas(s, 150, lo, Vec3(hi.x(), hi.y(), 0.014), 0.3, seed);
+  s.add_wall(test::plane(Vec3::Zero(), Vec3::UnitZ()));
+  Wall lid = test::plane(Vec3(0, 0, 0.016), -Vec3::UnitZ());
+  lid.velocity_m_s = Vec3(0.05, 0, -0.1);
+  s.add_wall(lid);
+  sim->use_law(m, test::wall_like(m, 0.3, 0.3), ContactOptions{});
+  sim->series.every_n_steps = 50;
+  sim->record_every_n_steps = 25;
+  return sim;
+}
+
+void expect_identical(const System& a, const System& b) {
+  ASSERT_EQ(a.particles.size(), b.particles.size());
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_EQ(a.time_s, b.time_s);
+  EXPECT_EQ(a.particles.id, b.particles.id);
+  for (std::size_t i = 0; i < a.particles.size(); ++i) {
+    ASSERT_EQ(a.particles.position_m[i], b.particles.position_m[i]) << i;
+    ASSERT_EQ(a.particles.velocity_m_s[i], b.particles.velocity_m_s[i]) << i;
+    ASSERT_EQ(a.particles.angular_velocity_rad_s[i], b.particles.angular_velocity_rad_s[i]) << i;
+    ASSERT_EQ(a.particles.force_N[i], b.particles.force_N[i]) << i;
+    ASSERT_EQ(a.particles.torque_Nm[i], b.particles.torque_Nm[i]) << i;
+  }
+  EXPECT_EQ(a.pairs.j, b.pairs.j);
+  EXPECT_EQ(a.pairs.touching, b.pairs.touching);
+  ASSERT_EQ(a.pairs.history.size(), b.pairs.history.size());
+  EXPECT_EQ(0, std::memcmp(a.pairs.history.data(), b.pairs.history.data(), a.pairs.history.size() * sizeof(ContactHistory)));
+  ASSERT_EQ(a.wall_contacts.history.size(), b.wall_contacts.history.size());
+  EXPECT_EQ(0, std::memcmp(a.wall_contacts.history.data(), b.wall_contacts.history.data(),
+                           a.wall_contacts.history.size() * sizeof(ContactHistory)));
+  for (std::size_t w = 0; w < a.walls.size(); ++w) {
+    EXPECT_EQ(a.walls[w].point_m, b.walls[w].point_m);
+    EXPECT_EQ(a.walls[w].force_N, b.walls[w].force_N);
+    EXPECT_EQ(a.walls[w].torque_Nm, b.walls[w].torque_Nm);
+  }
+}
+
+TEST(EngineState, CheckpointRestartIsBitIdentical) {
+  const auto path = std::filesystem::temp_directory_path() / "rstdem_engine_checkpoint_test.h5";
+  auto straight = make_bed(3);
+  straight->run(6000);
+  auto first = make_bed(3);
+  first->run(3000);
+  first->save_checkpoint(path);
+  EXPECT_FALSE(std::filesystem::exists(path.string() + ".tmp"));
+  Simulation resumed;
+  resumed.use_law(soft_material(0.3, 0.5), test::wall_like(soft_material(0.3, 0.5), 0.3, 0.3), ContactOptions{});
+  resumed.load_checkpoint(path);
+  resumed.run(3000);
+  EXPECT_GT(straight->system.rebuild_count, 10);
+  EXPECT_GT(straight->system.coordination_number(), 0.5) << "the bed must have contacts for the test to mean anything";
+  expect_identical(straight->system, resumed.system);
+  EXPECT_EQ(straight->series.kinetic_energy_J, resumed.series.kinetic_energy_J);
+  EXPECT_EQ(straight->series.wall_force_N, resumed.series.wall_force_N);
+  // And a different seed does differ (the comparison can fail).
+  auto other = make_bed(4);
+  other->run(6000);
+  EXPECT_NE(other->system.particles.position_m[0], straight->system.particles.position_m[0]);
+  std::filesystem::remove(path);
+}
+
+std::map<std::pair<std::int64_t, std::int64_t>, ContactHistory> live_histories(const System& s) {
+  std::map<std::pair<std::int64_t, std::int64_t>, ContactHistory> out;
+  for (std::size_t i = 0; i + 1 < s.pairs.first.size(); ++i)
+    for (std::int32_t k = s.pairs.first[i]; k < s.pairs.first[i + 1]; ++k)
+      if (s.pairs.touching[static_cast<std::size_t>(k)])
+        out[{s.particles.id[i], s.particles.id[static_cast<std::size_t>(s.pairs.j[static_cast<std::size_t>(k)])]}] =
+            s.pairs.history[static_cast<std::size_t>(k)];
+  for (std::size_t c = 0; c < s.wall_contacts.size(); ++c)
+    if (s.wall_contacts.touching[c])
+      out[{s.particles.id[static_cast<std::size_t>(s.wall_contacts.particle[c])], -1 - s.wall_contacts.wall[c]}] =
+          s.wall_contacts.history[c];
+  return out;
+}
+
+TEST(EngineState, HistorySurvivesRebuildAndResort) {
+  auto sim = make_bed(9);
+  sim->run(5000);
+  System& s = sim->system;
+  const auto before = live_histories(s);
+  ASSERT_GT(before.size(), 50u);
+  std::size_t nonzero_springs = 0;
+  for (const auto& [key, h] : before) nonzero_springs += h.tangential_spring_m[0] != 0.0;
+  ASSERT_GT(nonzero_springs, 20u);
+  const std::vector<std::int64_t> order_before = s.particles.id;
+  s.settings.resort_every_rebuilds = 1;  // force a re-sort now
+  s.rebuild_neighbours();
+  const auto after = live_histories(s);
+  EXPECT_EQ(before.size(), after.size());
+  for (const auto& [key, h] : before) {
+    const auto it = after.find(key);
+    ASSERT_NE(it, after.end()) << key.first << "-" << key.second;
+    EXPECT_EQ(0, std::memcmp(&h, &it->second, sizeof(ContactHistory)));
+  }
+  // The particle order did change across the 5000 steps' re-sorts (ids != indices), so matching is by id.
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < s.particles.size(); ++i) moved += s.particles.id[i] != static_cast<std::int64_t>(i);
+  EXPECT_GT(moved, 10u);
+  // The run goes on from the rebuilt lists.
+  sim->run(100);
+  EXPECT_EQ(s.particles.size(), 150u);
+}
+
+TEST(EngineState, ParticleLeavingTheDomainIsAnError) {
+  Simulation sim;
+  System& s = sim.system;
+  const Material m = soft_material();
+  s.materials = {inertia_of(m)};
+  s.settings.skin_m = 0.2e-3;
+  s.settings.domain_lo = Vec3(-1, -1, 0);
+  s.settings.domain_hi = Vec3(1, 1, 1);
+  s.add_particle(Vec3(0, 0, 0.0015), 1e-3, 0, Vec3(0, 0, -1.0));  // no floor: falls through z = 0
+  sim.use_law(m, test::wall_like(m, 0.3, 0.3), ContactOptions{});
+  EXPECT_THROW(sim.run(1000), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace rstdem::dem

@@ -1,0 +1,63 @@
+// GP-surrogate calibration vs the thesis grid on the analytic stand-in: accuracy and DEM-equivalent runs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "rstdem/pipeline/calibrate.hpp"
+#include "rstdem/pipeline/design.hpp"
+
+using namespace rstdem::pipeline;
+using A = AnalyticCellEvaluator;
+
+namespace {
+const ParameterSpace kSpace({{A::kMu, "-", 0.1, 1.0, false}, {A::kGamma, "J/m2", 2.0, 10.0, false}});
+std::vector<TestCondition> design() { return locus_design({0.0}, {4000.0}, {0.2, 0.4, 0.8}); }
+}  // namespace
+
+TEST(GpCalibration, RecoversKnownParametersWithFewerRunsThanTheGrid) {
+  A ev;
+  const ParameterSet truth{{A::kMu, 0.70}, {A::kGamma, 7.0}};
+  // noise-free means with a 100 Pa replicate std (n = 3): the optimum is the truth
+  auto pts = synthesize_measurements(ev, truth, design(), 0.0, 1, 1);
+  for (auto& p : pts) {
+    p.std_Pa = 100.0;
+    p.n = 3;
+  }
+  ev.reset_counters();
+  const auto r = calibrate_gp(ev, pts, kSpace, {{A::kMu, 0.3}, {A::kGamma, 4.0}});
+  std::cout << "[gp] mu=" << r.params.at(A::kMu) << " gamma=" << r.params.at(A::kGamma) << " DEM-equivalent runs "
+            << r.n_dem_runs << " (grid: 30 + 27 sensitivity), nrmse " << r.nrmse_before << " -> " << r.nrmse_after
+            << ", collinearity index " << r.collinearity_index << ", corr " << r.correlation(0, 1) << "\n";
+  RecordProperty("gp_dem_runs", int(r.n_dem_runs));
+  EXPECT_NEAR(r.params.at(A::kMu), 0.70, 0.02);   // stated tolerance: 2 % of the mu range... 0.02
+  EXPECT_NEAR(r.params.at(A::kGamma), 7.0, 0.2);  // ... and 0.2 J/m2
+  EXPECT_LT(r.n_dem_runs, 30u);
+  EXPECT_EQ(r.n_dem_runs, ev.n_runs());
+  EXPECT_LT(r.nrmse_after, 0.1 * r.nrmse_before);
+  ASSERT_EQ(r.correlation.rows(), 2);
+  EXPECT_NEAR(r.correlation(0, 1), r.correlation(1, 0), 1e-12);
+  EXPECT_GE(r.collinearity_index, 1.0);
+  const auto j = to_json(r);
+  for (const char* k : {"effects", "parameters", "nrmse_before", "nrmse_after", "n_dem_runs", "method", "correlation", "collinearity_index"})
+    EXPECT_TRUE(j.contains(k)) << k;
+}
+
+TEST(GpCalibration, NoisyDataAgreesWithDirectLeastSquaresWithinUncertainty) {
+  A ev;
+  const ParameterSet truth{{A::kMu, 0.55}, {A::kGamma, 5.0}};
+  const auto pts = synthesize_measurements(ev, truth, locus_design({0.0}, {4000.0, 8000.0}, {0.2, 0.4, 0.8}), 100.0, 3, 42);
+  ev.reset_counters();
+  const auto gp = calibrate_gp(ev, with_pooled_std(pts), kSpace, {});
+  const std::size_t gp_runs = ev.n_runs();
+  ev.reset_counters();
+  const auto ls = calibrate_least_squares(ev, with_pooled_std(pts), kSpace, {});
+  std::cout << "[gp noisy] runs " << gp_runs << ", direct LM runs " << ev.n_runs() << "; mu " << gp.params.at(A::kMu)
+            << " +- " << *gp.parameters[0].std << " (LM " << ls.params.at(A::kMu) << "), gamma " << gp.params.at(A::kGamma)
+            << " +- " << *gp.parameters[1].std << " (LM " << ls.params.at(A::kGamma) << ")\n";
+  for (std::size_t j = 0; j < 2; ++j) {
+    EXPECT_LT(std::abs(gp.parameters[j].value - ls.parameters[j].value), 0.5 * *ls.parameters[j].std) << j;
+    EXPECT_LT(std::abs(gp.parameters[j].value - truth.at(kSpace[j].name)), 3.0 * *gp.parameters[j].std) << j;
+    EXPECT_NEAR(*gp.parameters[j].std, *ls.parameters[j].std, 0.3 * *ls.parameters[j].std) << j;
+  }
+}

@@ -1,0 +1,109 @@
+// compare: summary.json (results-format contract) in, comparison.json/csv out.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "rstdem/pipeline/compare.hpp"
+
+namespace fs = std::filesystem;
+using namespace rstdem::pipeline;
+using nlohmann::json;
+
+namespace {
+json shear_point(double t, double pre, double sh, double mean, json std, int n, json ci80) {
+  return {{"consolidation_time_h", t}, {"sigma_pre_Pa", pre}, {"sigma_sh_Pa", sh}, {"n", n},
+          {"tau_sh_Pa", {{"mean", mean}, {"std", std}, {"n", n}, {"ci80", ci80}, {"ci95", nullptr}}}};
+}
+json group(double t, double pre, double tau_c, double tau_c_std) {
+  json q = {{"mean", tau_c}, {"std", tau_c_std}, {"n", 3}, {"ci80", {tau_c - 100, tau_c + 100}}, {"ci95", {tau_c - 200, tau_c + 200}}};
+  json ff = {{"mean", 0.9}, {"std", 0.05}, {"n", 3}, {"ci80", {0.85, 0.95}}, {"ci95", {0.8, 1.0}}};
+  return {{"consolidation_time_h", t}, {"sigma_pre_Pa", pre}, {"n_replicates", 3}, {"locus_ids", json::array()},
+          {"quantities", {{"tau_c_Pa", q}, {"ff_c", ff}, {"phi_lin_deg", {{"mean", nullptr}, {"std", nullptr}, {"n", 0}, {"ci80", nullptr}, {"ci95", nullptr}}}}}};
+}
+void write(const fs::path& dir, const json& j) {
+  fs::create_directories(dir);
+  std::ofstream(dir / "summary.json") << j.dump(2);
+}
+fs::path tmpdir(const std::string& name) {
+  auto p = fs::temp_directory_path() / ("rstdem_compare_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p;
+}
+}  // namespace
+
+class CompareFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root = tmpdir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    json meas = {{"tool", "rstdem analyse"},
+                 {"shear_points", {shear_point(0.5, 4000, 1600, 3600, 150, 3, {3500, 3700}),
+                                   shear_point(0.5, 4000, 3200, 5000, 100, 3, {4900, 5100}),
+                                   shear_point(1.0, 4000, 3200, 5800, nullptr, 1, nullptr)}},
+                 {"groups", {group(0.5, 4000, 2209, 60)}}};
+    json model = {{"tool", "rstdem analyse"},
+                  {"shear_points", {shear_point(0.5, 4000, 1600, 3650, 20, 2, nullptr),
+                                    shear_point(0.5, 4000, 3200, 5300, 20, 2, nullptr),
+                                    shear_point(0.0, 4000, 800, 900, 20, 2, nullptr)}},
+                  {"groups", {group(0.5, 4000, 2000, 50)}}};
+    write(root / "meas", meas);
+    write(root / "model", model);
+  }
+  void TearDown() override { fs::remove_all(root); }
+  fs::path root;
+};
+
+TEST_F(CompareFixture, ResidualsMetricsAndUnmatchedPoints) {
+  const auto c = compare_summaries(read_summary(root / "meas"), read_summary(root / "model"));
+  ASSERT_EQ(c.points.size(), 3u);
+  EXPECT_NEAR(c.points[0].residual, -50.0, 1e-9);
+  EXPECT_FALSE(*c.points[0].outside_ci80);  // 3650 in [3500, 3700]
+  EXPECT_TRUE(*c.points[1].outside_ci80);   // 5300 outside [4900, 5100]
+  EXPECT_FALSE(c.points[2].model.has_value());
+  ASSERT_EQ(c.unmatched_measured.size(), 1u);
+  EXPECT_EQ(c.unmatched_measured[0], "t1h_pre4000Pa_sh3200Pa");
+  ASSERT_EQ(c.unmatched_model.size(), 1u);
+  EXPECT_EQ(c.shear.n, 2u);
+  EXPECT_NEAR(c.shear.rmse, std::sqrt((50.0 * 50 + 300.0 * 300) / 2), 1e-9);
+  // s_i = max(std, 2 % of mean, 1 Pa): 150 and 100
+  EXPECT_NEAR(c.shear.nrmse, std::sqrt((std::pow(50.0 / 150, 2) + std::pow(300.0 / 100, 2)) / 2), 1e-9);
+  EXPECT_NEAR(c.shear.fraction_outside_ci80, 0.5, 1e-12);
+  // derived: tau_c compared, phi_lin null -> warning, not a row
+  ASSERT_TRUE(c.derived_metrics.count("tau_c_Pa"));
+  EXPECT_NEAR(c.derived_metrics.at("tau_c_Pa").rmse, 209.0, 1e-9);
+  EXPECT_TRUE(*std::find_if(c.derived.begin(), c.derived.end(), [](auto& r) { return r.quantity == "tau_c_Pa"; })->outside_ci80);
+  EXPECT_FALSE(c.derived_metrics.count("phi_lin_deg"));
+  EXPECT_FALSE(c.warnings.empty());
+}
+
+TEST_F(CompareFixture, FloorAppliesWhenStdMissing) {
+  const auto c = compare_summaries(read_summary(root / "meas"), read_summary(root / "meas"));
+  EXPECT_NEAR(c.points[2].s_norm, 0.02 * 5800, 1e-9);  // n = 1: std null -> 2 % floor
+  EXPECT_NEAR(c.shear.nrmse, 0.0, 1e-12);
+  EXPECT_EQ(c.shear.n_outside_ci80, 0u);
+}
+
+TEST_F(CompareFixture, CliWritesCsvWithContractColumns) {
+  const std::string cmd = std::string(RSTDEM_BINARY) + " compare --measured " + (root / "meas").string() + " --model " +
+                          (root / "model").string() + " --out " + (root / "out").string() + " > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream f(root / "out" / "comparison.csv");
+  std::string header, row;
+  std::getline(f, header);
+  EXPECT_EQ(header.rfind("condition,consolidation_time_h,sigma_sh_Pa,measured_Pa,ci80_low_Pa,ci80_high_Pa,model_Pa", 0), 0u);
+  std::getline(f, row);
+  EXPECT_EQ(row.rfind("t0.5h_pre4000Pa_sh1600Pa,0.5,1600,3600,3500,3700,3650", 0), 0u) << row;
+  json j;
+  std::ifstream(root / "out" / "comparison.json") >> j;
+  EXPECT_EQ(j["metrics"]["shear_points"]["n_matched"], 2);
+  EXPECT_EQ(j["unmatched"]["measured_without_model"].size(), 1u);
+}
+
+TEST(CompareSummary, RejectsSummaryWithoutShearPoints) {
+  EXPECT_THROW(parse_summary(json{{"groups", json::array()}}), std::runtime_error);
+}

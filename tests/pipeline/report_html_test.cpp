@@ -1,0 +1,88 @@
+// `rstdem report`: a self-contained page whose figures all load in headless Chromium and whose tables are there;
+// sections without inputs say so.
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "render_fixtures.hpp"
+
+using namespace rstdem;
+using namespace rstdem::test;
+
+namespace {
+
+const char* kChromium = "/usr/bin/chromium";
+
+// The page's own script sets data-images-loaded / data-image-count on <body> after checking every image.
+std::string dump_dom(const fs::path& html, const fs::path& work) {
+  const fs::path profile = work / "chromium-profile", out = work / "dom.html", err = work / "chromium.log";
+  fs::create_directories(profile);
+  const std::string cmd = std::string("timeout 90 ") + kChromium +
+                          " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
+                          " --disable-background-networking --disable-component-update --disable-sync"
+                          " --user-data-dir=" + profile.string() + " --virtual-time-budget=5000 --dump-dom file://" +
+                          fs::absolute(html).string() + " > " + out.string() + " 2> " + err.string();
+  const int rc = std::system(cmd.c_str());
+  EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 0) << slurp(err);
+  return slurp(out);
+}
+
+std::string body_attr(const std::string& dom, const std::string& name) {
+  const std::regex re("<body[^>]*\\s" + name + "=\"([^\"]*)\"");
+  std::smatch m;
+  return std::regex_search(dom, m, re) ? m[1].str() : std::string();
+}
+
+}  // namespace
+
+TEST(ReportHtml, FullFolderLoadsInChromium) {
+  if (!fs::exists(kChromium)) GTEST_SKIP() << "chromium not installed (scripts/setup installs it)";
+  const fs::path d = fresh_dir("report_full");
+  const auto exports = write_exports(d / "raw", 2);
+  std::vector<std::string> inputs;
+  for (const auto& e : exports) inputs.push_back(e.string());
+  write_analysis(d, inputs);
+  write_comparison(d);
+  std::ofstream(d / "contour.json") << contour_json().dump();
+  write_frames(d / "vtk");
+  ASSERT_EQ(run_rstdem("report --in " + d.string() + " --width 800 --height 600", d / "report.log"), 0)
+      << slurp(d / "report.log");
+  const fs::path html = d / "report.html";
+  ASSERT_TRUE(fs::exists(html));
+  const std::string page = slurp(html);
+  // Self-contained: every image is a data URI, no external references.
+  EXPECT_EQ(page.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(page.find("src=\"file"), std::string::npos);
+  std::size_t imgs = 0;
+  for (auto p = page.find("<img"); p != std::string::npos; p = page.find("<img", p + 1)) ++imgs;
+  EXPECT_EQ(imgs, 7u);  // yield loci, flow function, parity, residuals, contour, curves, bed
+  for (const char* kind : {"yield-loci", "flow-function", "parity", "residuals", "contour", "curves", "bed"})
+    EXPECT_NE(page.find(std::string("data-kind=\"") + kind + "\""), std::string::npos) << kind;
+  for (const char* t : {"class=\"groups\"", "class=\"loci\"", "class=\"qc\"", "class=\"comparison\""})
+    EXPECT_NE(page.find(t), std::string::npos) << t;
+  EXPECT_NE(page.find("time-consolidated tau_sh 1500 Pa &lt; 2000 Pa"), std::string::npos);  // QC reason
+  EXPECT_NE(page.find("1 outside the 80 % CI"), std::string::npos);
+  EXPECT_EQ(page.find("No data yet"), std::string::npos);
+
+  const std::string dom = dump_dom(html, d);
+  EXPECT_EQ(body_attr(dom, "data-images-loaded"), "all") << dom.substr(0, 2000);
+  EXPECT_EQ(body_attr(dom, "data-image-count"), "7");
+  EXPECT_EQ(body_attr(dom, "data-table-count"), "4");
+}
+
+TEST(ReportHtml, SaysWhichSectionsHaveNoData) {
+  if (!fs::exists(kChromium)) GTEST_SKIP() << "chromium not installed (scripts/setup installs it)";
+  const fs::path d = fresh_dir("report_partial");
+  write_analysis(d);
+  fs::remove(d / "qc.csv");
+  const fs::path out = d / "out" / "page.html";
+  ASSERT_EQ(run_rstdem("report --in " + d.string() + " --out " + out.string() + " --width 640 --height 480", d / "log"), 0)
+      << slurp(d / "log");
+  const std::string page = slurp(out);
+  for (const char* what : {"qc.csv", "comparison.csv", "contour.json", "particle frames"})
+    EXPECT_NE(page.find(std::string("No data yet: ") + what), std::string::npos) << what;
+  EXPECT_NE(page.find("Sections without data yet: Quality control, Model vs measurement"), std::string::npos);
+  const std::string dom = dump_dom(out, d);
+  EXPECT_EQ(body_attr(dom, "data-images-loaded"), "all");
+  EXPECT_EQ(body_attr(dom, "data-image-count"), "2");
+}
