@@ -14,12 +14,14 @@ tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 "$rstdem" synth-rst --out "$tmp/exports" --replicates 84 --seed 1 >/dev/null
 n=$(ls "$tmp/exports" | wc -l)
-times=()
+# Wall time is what the target (< 2 s) is about; CPU time (user + sys) is printed too because on a shared,
+# overloaded machine wall time mostly measures the wait for a core.
+walls=(); cpus=()
 for i in 1 2 3; do
-  s=$(date +%s.%N)
-  "$rstdem" analyse "$tmp/exports" --exclude-sigma-sh-Pa 400 --out "$tmp/out" --quiet
-  e=$(date +%s.%N)
-  times+=("$(echo "$e - $s" | bc -l)")
+  /usr/bin/time -f "%e %U %S" -o "$tmp/time" "$rstdem" analyse "$tmp/exports" --exclude-sigma-sh-Pa 400 --out "$tmp/out" --quiet
+  read -r wall user sys < "$tmp/time"
+  walls+=("$wall"); cpus+=("$(echo "$user + $sys" | bc -l)")
 done
-median=$(printf '%s\n' "${times[@]}" | sort -g | sed -n 2p)
-printf 'rstdem analyse: %d exports, runs %s s, median %.3f s\n' "$n" "${times[*]}" "$median"
+med() { printf '%s\n' "$@" | sort -g | sed -n 2p; }
+printf 'rstdem analyse: %d exports; wall %s s (median %s s); cpu %s s (median %s s); load average %s\n' \
+  "$n" "${walls[*]}" "$(med "${walls[@]}")" "${cpus[*]}" "$(med "${cpus[@]}")" "$(cut -d' ' -f1 /proc/loadavg)"

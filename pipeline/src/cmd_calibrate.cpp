@@ -194,11 +194,12 @@ int cmd_calibrate(int argc, char** argv) {
 }
 
 int cmd_diagnose(int argc, char** argv) {
-  std::string measured, model, out;
+  std::string measured, model, out, calibrator = "lm";
   po::options_description opts("rstdem diagnose: which physical effect does the misfit point to?\noptions");
   opts.add_options()("help,h", "this help")("measured", po::value(&measured)->required(), "DIR of `rstdem analyse` (summary.json)")(
       "model", po::value(&model)->required(), "analytic:FILE (analytic stand-in; FILE: parameters and free parameters, JSON)")(
-      "out", po::value(&out)->required(), "output DIR (diagnosis.json)");
+      "out", po::value(&out)->required(), "output DIR (diagnosis.json)")(
+      "calibrator", po::value(&calibrator), "lm (least squares through the evaluator, default) | gp (GP surrogate: far fewer runs)");
   po::variables_map vm;
   po::store(po::parse_command_line(argc, argv, opts), vm);
   if (vm.count("help")) {
@@ -207,7 +208,10 @@ int cmd_diagnose(int argc, char** argv) {
   }
   po::notify(vm);
   auto m = load_model(model);
-  const auto d = diagnose(*m.ev, read_summary(measured).shear_points, m.free, m.params, EffectRegistry::builtin());
+  if (calibrator != "lm" && calibrator != "gp") throw std::runtime_error("--calibrator: lm | gp");
+  DiagnoseOptions opt;
+  opt.use_gp = calibrator == "gp";
+  const auto d = diagnose(*m.ev, read_summary(measured).shear_points, m.free, m.params, EffectRegistry::builtin(), opt);
   std::cout << "model: " << m.label << "\nverdict: " << d.verdict << (d.effect ? " (" + *d.effect + ")" : "") << "\n";
   for (const auto& c : d.ranking) std::cout << "  " << c.effect << ": " << c.sentence << "\n";
   for (const auto& t : d.next_tests) std::cout << "  next test: " << t.sentence << "\n";

@@ -37,6 +37,7 @@ int cmd_contact(int argc, char** argv) {
   const ini::Config cfg = ini::Config::load(config, dem::dem_options(), overrides);
   const dem::DemConfig dem_config = dem::read_dem_config(cfg);
   if (!(dem_config.contact.radius_m > 0)) cfg.fail("contact.radius_m", "must be > 0 for `rstdem contact`");
+  for (const auto& w : dem_config.time_step.warnings) std::cerr << "rstdem contact: warning: " << w << "\n";
   const auto path = dem::contact::read_overlap_path_csv(path_csv);
   const auto rows = dem::contact::drive_overlap_path(dem_config.model.material, dem_config.contact,
                                                      dem_config.contact.radius_m, path, !vm.count("no-damping"));

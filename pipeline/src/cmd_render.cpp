@@ -26,6 +26,7 @@ int cmd_render(int argc, char** argv) {
       "ci", po::value(&r.ci_key)->default_value("ci80"), "error bars: ci80 | ci95")(
       "time", po::value(&time_h), "contour: targets of this consolidation time (h), from contour.json by_time")(
       "x", po::value(&x_axis)->default_value("time"), "curves: time | displacement")(
+      "step", po::value(&r.step), "curves: only this step, e.g. shear (x counts from its start)")(
       "colour-by", po::value(&colour_by)->default_value("displacement"), "bed: displacement | velocity | coordination");
   po::positional_options_description pos;
   pos.add("kind", 1);

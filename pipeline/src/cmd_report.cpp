@@ -362,7 +362,8 @@ int cmd_report(int argc, char** argv) {
       r.in = measured;
       for (const auto& m : model_curves) r.model.emplace_back(m);
       if (r.in.empty()) std::swap(r.in, r.model);
-      p.figure(r, "Shear stress over time; measured solid, replayed dashed.", fig);
+      r.step = "shear";  // the shear-to-failure step, where measured and replayed peaks are compared
+      p.figure(r, "Shear stress during the shear-to-failure step; measured solid, replayed dashed.", fig);
     }
   }
   p.end();

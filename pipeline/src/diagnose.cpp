@@ -214,7 +214,7 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
   }
 
   // 1. calibrate the free parameters
-  d.calibration = calibrate_least_squares(ev, pts, free, full);
+  d.calibration = opt.use_gp ? calibrate_gp(ev, pts, free, full, opt.gp) : calibrate_least_squares(ev, pts, free, full);
   d.calibration.effects = d.included;
   const ParameterSet theta = d.calibration.params;
   const auto m0 = ev.evaluate(theta, cond);
@@ -303,15 +303,24 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
     ParameterSet start = switched(theta, e, true);
     start[ep.key] = std::clamp(ep.off_value + d.ranking[k].coefficient * (ep.on_value - ep.off_value),
                                std::min(ep.lower, ep.off_value), ep.upper);
-    const auto fit = fit_least_squares(ev, pts, ext, start, opt.refit_starts);
+    ParameterSet fitted;
     auto& c = d.ranking[k];
+    if (opt.use_gp) {
+      const auto g = calibrate_gp(ev, pts, ext, start, opt.gp);
+      fitted = g.params;
+      c.refit_chi2 = g.chi2;
+      c.refit_nrmse = g.nrmse_after;
+    } else {
+      const auto fit = fit_least_squares(ev, pts, ext, start, opt.refit_starts);
+      fitted = fit.params;
+      c.refit_chi2 = fit.chi2;
+      c.refit_nrmse = nrmse(pts, fit.model_Pa);
+    }
     c.refitted = true;
-    c.refit_value = fit.params.at(ep.key);
-    c.refit_chi2 = fit.chi2;
-    c.refit_nrmse = nrmse(pts, fit.model_Pa);
+    c.refit_value = fitted.at(ep.key);
     // BIC = chi2 + k ln n (Gaussian likelihood with known se); one extra parameter
-    c.delta_bic = (d.chi2 + double(p) * std::log(double(n))) - (fit.chi2 + double(p + 1) * std::log(double(n)));
-    return fit;
+    c.delta_bic = (d.chi2 + double(p) * std::log(double(n))) - (c.refit_chi2 + double(p + 1) * std::log(double(n)));
+    return fitted;
   };
 
   // 4. verdict
@@ -333,16 +342,17 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
         members.push_back(k);
       }
     }
-    for (auto k : members) refit(k);
+    if (members.size() > 1)
+      for (auto k : members) refit(k);
     if (members.size() > 1) {
       d.verdict = "ambiguous";
       d.ties.push_back(tie);
     } else {
-      const auto fit = refit(0);
+      const auto fitted = refit(0);
       if (d.ranking[0].delta_bic > opt.bic_margin) {
         d.verdict = "missing_effect";
         d.effect = d.ranking[0].effect;
-        d.refit_params = fit.params;
+        d.refit_params = fitted;
         d.nrmse_with_effect = d.ranking[0].refit_nrmse;
       } else {
         d.verdict = "unexplained";

@@ -235,9 +235,15 @@ std::vector<viz::ParityPoint> read_comparison_csv(const fs::path& file) {
 }
 
 viz::CurvesInput curves_from_exports(const std::vector<fs::path>& measured, const std::vector<fs::path>& model,
-                                     bool by_displacement) {
+                                     bool by_displacement, const std::string& step) {
+  std::optional<rst::Step> only;
+  if (!step.empty()) {
+    only = rst::parse_step(step);
+    if (!only) throw std::runtime_error("curves: unknown step '" + step + "' (e.g. preshear, shear)");
+  }
   viz::CurvesInput in;
-  in.x_title = by_displacement ? "shear displacement (mm)" : "time t (s)";
+  const std::string since = only ? " since the start of " + step : "";
+  in.x_title = by_displacement ? "shear displacement" + since + " (mm)" : "time" + since + " (s)";
   std::size_t k = 0;
   for (const auto* set : {&measured, &model}) {
     const bool dashed = set == &model;
@@ -249,10 +255,15 @@ viz::CurvesInput curves_from_exports(const std::vector<fs::path>& measured, cons
       s.colour = static_cast<int>(k++);
       if (by_displacement && t.curve.displacement_m.size() != t.curve.size())
         throw std::runtime_error(p.string() + ": no displacement_m column (plot over time instead)");
+      double x0 = viz::kNaN;
       for (std::size_t q = 0; q < t.curve.size(); ++q) {
-        s.x.push_back(by_displacement ? 1e3 * t.curve.displacement_m[q] : t.curve.time_s[q]);
+        if (only && t.curve.step[q] != *only) continue;
+        const double x = by_displacement ? 1e3 * t.curve.displacement_m[q] : t.curve.time_s[q];
+        if (std::isnan(x0)) x0 = only ? x : 0.0;
+        s.x.push_back(x - x0);
         s.y.push_back(t.curve.tau_Pa[q]);
       }
+      if (s.x.empty()) throw std::runtime_error(p.string() + ": no samples of step '" + step + "'");
       in.series.push_back(std::move(s));
     }
   }
@@ -309,7 +320,8 @@ viz::Figure render_figure(const RenderRequest& r) {
   if (r.kind == "contour") return viz::render_contour(contour_from_json(read_json(locate(in, "contour.json")), r.time_h), r.opt);
   if (r.kind == "parity") return viz::render_parity(read_comparison_csv(locate(in, "comparison.csv")), r.opt);
   if (r.kind == "residuals") return viz::render_residuals(read_comparison_csv(locate(in, "comparison.csv")), r.opt);
-  if (r.kind == "curves") return viz::render_curves(curves_from_exports(r.in, r.model, r.by_displacement), r.opt);
+  if (r.kind == "curves")
+    return viz::render_curves(curves_from_exports(r.in, r.model, r.by_displacement, r.step), r.opt);
   if (r.kind == "bed") {
     viz::FigureOptions o = r.opt;
     const fs::path vtp = locate_particle_frame(in);

@@ -62,6 +62,22 @@ std::vector<std::string> split_lines(const std::string& text) {
   return lines;
 }
 
+// Lines as views into `text` (no per-line allocation: the export reader is the hot path of a 1000-file run).
+std::vector<std::string_view> split_line_views(const std::string& text) {
+  std::vector<std::string_view> lines;
+  lines.reserve(text.size() / 48 + 1);
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    auto e = text.find('\n', pos);
+    if (e == std::string::npos) e = text.size();
+    std::size_t len = e - pos;
+    if (len > 0 && text[pos + len - 1] == '\r') --len;
+    lines.emplace_back(text.data() + pos, len);
+    pos = e + 1;
+  }
+  return lines;
+}
+
 // Physical quantities whose unit is part of the column/key name. A name with a known base but another unit
 // (sigma_kPa) is rejected instead of being read as if it were SI.
 struct UnitName {
@@ -153,7 +169,7 @@ std::string csv_escape(const std::string& f) {
 Trial read_export(const fs::path& path) {
   const std::string file = path.string();
   const std::string text = read_text(path);
-  const auto lines = split_lines(text);
+  const auto lines = split_line_views(text);
   if (trim(text).empty()) throw InputError(file, 1, "format", "empty file");
 
   Trial t;
@@ -162,7 +178,7 @@ Trial read_export(const fs::path& path) {
   std::vector<std::string> key_order;
   std::size_t li = 0;
   for (; li < lines.size(); ++li) {
-    const std::string l = trim(lines[li]);
+    const std::string l = trim(std::string(lines[li]));
     if (l.empty()) continue;
     if (l[0] != '#') break;
     const auto eq = l.find('=');
@@ -242,9 +258,9 @@ Trial read_export(const fs::path& path) {
 
   // Column header.
   if (li >= lines.size()) throw InputError(file, header_line, "time_s", "no column header row after the '#' lines");
-  if (lines[li].find(';') != std::string::npos)
+  if (lines[li].find(';') != std::string_view::npos)
     throw InputError(file, header_line, "separator", "';' found: columns must be separated by ',' (decimal point '.')");
-  const auto cols = split_csv_line(lines[li]);
+  const auto cols = split_csv_line(std::string(lines[li]));
   for (const auto& c : cols) check_unit(c, file, header_line);
   auto col = [&](const std::string& name, bool required) -> int {
     const auto it = std::find(cols.begin(), cols.end(), name);
@@ -289,7 +305,7 @@ Trial read_export(const fs::path& path) {
       pos = comma + 1;
     }
     if (!simple || nf != cols.size()) {
-      f = split_csv_line(lines[li]);
+      f = split_csv_line(std::string(lines[li]));
       if (f.size() != cols.size())
         throw InputError(file, ln, f.size() > cols.size() ? cols.back() : cols[std::min(f.size(), cols.size() - 1)],
                          "row has " + std::to_string(f.size()) + " fields, header has " + std::to_string(cols.size()) +

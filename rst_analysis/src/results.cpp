@@ -33,6 +33,15 @@ std::string fmt(const char* f, double v) {
   std::snprintf(b, sizeof b, f, v);
   return b;
 }
+// QC reasons carry values; counts are per rule.
+std::string rule_of(const std::string& reason) {
+  if (reason.find("level excluded") != std::string::npos) return "sigma_sh level excluded (--exclude-sigma-sh-Pa)";
+  if (reason.find("bench-transfer") != std::string::npos) return "time-consolidated tau_sh below the defect threshold";
+  if (reason.find("steady state") != std::string::npos) return "preshear did not reach steady state";
+  if (reason.find("no peak") != std::string::npos) return "no peak in the shear step";
+  return reason.substr(0, reason.find_first_of("0123456789("));
+}
+
 std::string csv_num(const std::optional<double>& v) { return v ? fmt("%.10g", *v) : std::string(); }
 }  // namespace
 
@@ -104,11 +113,7 @@ json summary_json(const AnalysisResult& r) {
   std::map<std::string, int> reasons;
   for (const auto& p : r.points) {
     if (p.kept()) ++kept;
-    for (const auto& e : p.exclusions) {
-      // Count by rule, not by the value-specific text.
-      const auto cut = e.find_first_of("0123456789(");
-      reasons[cut == std::string::npos ? e : e.substr(0, cut)]++;
-    }
+    for (const auto& e : p.exclusions) reasons[rule_of(e)]++;
   }
   j["qc"] = {{"n_trials", r.points.size()}, {"n_kept", kept}, {"n_excluded", r.points.size() - kept},
              {"exclusions_by_rule", reasons}};
@@ -264,13 +269,11 @@ std::string human_summary(const AnalysisResult& r) {
   std::map<std::string, int> reasons;
   for (const auto& p : r.points) {
     if (p.kept()) ++kept;
-    for (const auto& e : p.exclusions) {
-      const auto cut = e.find_first_of("0123456789(");
-      reasons[cut == std::string::npos ? e : e.substr(0, cut)]++;
-    }
+    for (const auto& e : p.exclusions) reasons[rule_of(e)]++;
   }
   o << "QC: " << r.points.size() << " trials, " << kept << " kept, " << r.points.size() - kept << " excluded\n";
-  for (const auto& [k, n] : reasons) o << "  " << n << " x " << k << "...\n";
+  for (const auto& [k, n] : reasons) o << "  " << n << " x " << k << "\n";
+  if (!reasons.empty()) o << "  (a trial can match several rules; every trial and its reasons: qc.csv)\n";
   if (!r.reference_check.is_null()) {
     o << "reference check (" << r.reference_check["table"].get<std::string>() << ", tolerance "
       << fmt("%g", 100 * r.reference_check["tolerance_rel"].get<double>()) << " %):\n";

@@ -186,7 +186,7 @@ void build_curve(const SynthSettings& s, std::size_t index, Plan& p) {
 
 double tau_pre_for_sigma_1(double c, double phi_deg, double sigma_pre, double sigma_1) {
   const double a = std::tan(phi_deg * kRad);
-  // sigma_1 falls monotonically as tau_pre rises from 0 to tau_Y (the circle shrinks towards the double root).
+  // sigma_1 rises monotonically with tau_pre from 0 (circle = sigma_pre point) to tau_Y (the double root).
   double lo = 0.0, hi = c + a * sigma_pre;
   auto s1 = [&](double tp) { return steady_state_circle(c, a, sigma_pre, tp)->sigma_1_Pa; };
   const double s_at_0 = s1(lo), s_at_y = s1(hi);

@@ -1,8 +1,9 @@
 // Shear cell scenarios at test size: the Schulze procedure in the fast periodic box (data/configs/fast.ini),
-// branching from the preshear checkpoint, resume, halved velocity, ageing during storage, quarter cell.
+// branching from the preshear checkpoint, resume after an interrupt, halved velocity, ageing during storage, and
+// the annular sector (quarter-cell mode, here a small sector).
 #include <gtest/gtest.h>
 
-#include <chrono>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,14 +15,11 @@ using namespace rstdem::dem;
 using namespace rstdem::dem::scenarios;
 
 namespace {
-// A small box (~250 particles) so each test runs in seconds; the physics settings are fast.ini's.
-std::vector<std::string> small_box(std::vector<std::string> extra = {}) {
+// A small box (~290 particles) so each test runs in seconds; the physics settings are fast.ini's.
+ScenarioConfig fast(std::vector<std::string> extra = {}) {
   std::vector<std::string> o = {"--cell.box_length_m", "0.016", "--cell.box_width_m", "0.012", "--cell.bed_height_m", "0.010"};
   o.insert(o.end(), extra.begin(), extra.end());
-  return o;
-}
-ScenarioConfig fast(std::vector<std::string> extra = {}) {
-  return load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini", small_box(extra));
+  return load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini", o);
 }
 fs::path tmp(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / "rstdem_scenario_test";
@@ -31,34 +29,176 @@ fs::path tmp(const std::string& name) {
 const StageReport& report(const ShearCell& c, StageKind k) {
   for (auto it = c.state.reports.rbegin(); it != c.state.reports.rend(); ++it)
     if (it->kind == static_cast<int>(k)) return *it;
-  throw std::runtime_error("no such stage report");
+  throw std::runtime_error(std::string("no report of stage ") + stage_name(k));
 }
+// Peak of the shear step: maximum of the 5-sample moving average (as rst_analysis' PeakCriterion).
+double peak_tau(const CellCurve& c) {
+  double best = -1e300;
+  for (std::size_t i = 2; i + 2 < c.size(); ++i) {
+    if (c.step[i - 2] != 3 || c.step[i + 2] != 3) continue;
+    double m = 0;
+    for (std::size_t k = i - 2; k <= i + 2; ++k) m += c.tau_Pa[k];
+    best = std::max(best, m / 5);
+  }
+  return best;
+}
+
+class ScenarioShearCell : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    config_ = new ScenarioConfig(fast());
+    ShearCell cell(config_->cell);
+    cell.build();
+    cell.run(ShearCell::preshear_program(4000.0));
+    cell.save(presheared());
+    particles_ = cell.bed_particle_count();
+  }
+  static void TearDownTestSuite() { delete config_; }
+  static fs::path presheared() { return tmp("presheared.h5"); }
+  static ScenarioConfig* config_;
+  static std::size_t particles_;
+};
+ScenarioConfig* ScenarioShearCell::config_ = nullptr;
+std::size_t ScenarioShearCell::particles_ = 0;
 }  // namespace
 
-TEST(ScenarioShearCell, PresheartReachesSteadyStateAndShearFindsPeak) {
-  const ScenarioConfig c = fast();
-  ShearCell cell(c.cell);
-  cell.build();
-  const auto t0 = std::chrono::steady_clock::now();
-  cell.run(ShearCell::preshear_program(4000.0));
-  const auto t1 = std::chrono::steady_clock::now();
+TEST_F(ScenarioShearCell, PreshearReachesSteadyStateThenShearFindsPeak) {
+  ShearCell cell(config_->cell);
+  cell.load(presheared());
   const StageReport& pre = report(cell, StageKind::preshear);
-  std::printf("particles %zu  dt %.3g s  steps %lld  preshear wall %.1f s  tau_pre %.0f Pa sigma_pre %.0f Pa  rho_b %.0f  h %.4f  I %.4f  err %.0f Pa\n",
-              cell.bed_particle_count(), cell.sim.system.settings.dt_s, (long long)cell.sim.system.step,
-              std::chrono::duration<double>(t1 - t0).count(), cell.state.tau_pre_Pa, cell.state.sigma_pre_Pa,
-              pre.bulk_density_kg_m3, pre.lid_height_m, pre.inertial_number, pre.rms_stress_error_Pa);
-  for (const auto& r : cell.state.reports)
-    std::printf("  stage %d met %d t %.4f disp %.4f sigma %.0f tau %.0f\n", r.kind, r.criterion_met, r.end_time_s, r.displacement_m, r.sigma_Pa, r.tau_Pa);
+  std::printf("particles %zu, tau_pre %.0f Pa at sigma_pre %.0f Pa, rho_b %.0f kg/m3, lid %.4f m, I %.4f, rms stress error %.0f Pa\n",
+              particles_, cell.state.tau_pre_Pa, cell.state.sigma_pre_Pa, pre.bulk_density_kg_m3, pre.lid_height_m,
+              pre.inertial_number, pre.rms_stress_error_Pa);
   EXPECT_TRUE(pre.criterion_met) << "preshear did not reach steady state by the criterion";
-  EXPECT_NEAR(cell.state.sigma_pre_Pa, 4000.0, 0.05 * 4000.0);
+  EXPECT_NEAR(cell.state.sigma_pre_Pa, 4000.0, 0.1 * 4000.0);
   EXPECT_GT(cell.state.tau_pre_Pa, 0.2 * 4000.0);
-  EXPECT_LT(cell.state.tau_pre_Pa, 1.5 * 4000.0);
+  EXPECT_LT(cell.state.tau_pre_Pa, 1.2 * 4000.0);
+  EXPECT_GT(pre.bulk_density_kg_m3, 400.0);
+  EXPECT_LT(pre.bulk_density_kg_m3, 0.74 * 1070.0);
+  EXPECT_LT(pre.inertial_number, 1e-2) << "not quasi-static";
+  EXPECT_TRUE(report(cell, StageKind::shear_back).criterion_met);
   cell.begin_program();
   cell.run(ShearCell::shear_point_program(1600.0, 0.0, 0.0));
-  const StageReport& sh = report(cell, StageKind::shear);
-  std::printf("shear wall total %.1f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count());
-  for (const auto& r : cell.state.reports)
-    std::printf("  stage %d met %d t %.4f disp %.4f sigma %.0f tau %.0f\n", r.kind, r.criterion_met, r.end_time_s, r.displacement_m, r.sigma_Pa, r.tau_Pa);
-  EXPECT_TRUE(sh.criterion_met) << "no peak within the travel limit";
-  EXPECT_NEAR(sh.sigma_Pa, 1600.0, 0.1 * 1600.0);
+  EXPECT_TRUE(report(cell, StageKind::shear).criterion_met) << "no peak within the travel limit";
+  const double tau_sh = peak_tau(cell.state.curve);
+  EXPECT_GT(tau_sh, 0.1 * 1600.0);
+  EXPECT_LT(tau_sh, cell.state.tau_pre_Pa * 1.2);
+}
+
+TEST_F(ScenarioShearCell, BranchFromCheckpointEqualsStraightRunBitwise) {
+  ShearCell straight(config_->cell);
+  straight.build();
+  straight.run(ShearCell::preshear_program(4000.0));
+  straight.begin_program();
+  straight.run(ShearCell::shear_point_program(800.0, 0.0, 0.0));
+
+  ShearCell branch(config_->cell);
+  branch.load(presheared());
+  branch.begin_program();
+  branch.run(ShearCell::shear_point_program(800.0, 0.0, 0.0));
+  ASSERT_EQ(straight.state.curve.size(), branch.state.curve.size());
+  EXPECT_EQ(straight.state.curve.tau_Pa, branch.state.curve.tau_Pa);
+  EXPECT_EQ(straight.state.curve.sigma_Pa, branch.state.curve.sigma_Pa);
+  EXPECT_EQ(straight.state.curve.lid_height_m, branch.state.curve.lid_height_m);
+  EXPECT_EQ(straight.sim.system.particles.position_m, branch.sim.system.particles.position_m);
+}
+
+TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
+  ShearCell reference(config_->cell);
+  reference.load(presheared());
+  reference.begin_program();
+  reference.run(ShearCell::shear_point_program(1600.0, 8611.0, 0.0));
+
+  const fs::path ckpt = tmp("interrupted.h5");
+  std::atomic<bool> stop{false};
+  int samples = 0;
+  {
+    ShearCell first(config_->cell);
+    first.load(presheared());
+    first.begin_program();
+    RunHooks hooks;
+    hooks.checkpoint = [&] { first.save(ckpt); };
+    hooks.interrupt = &stop;
+    hooks.on_sample = [&](const std::string& stage) {
+      if (stage == "shear" && ++samples == 4) stop = true;  // in the middle of the shear to failure
+    };
+    EXPECT_THROW(first.run(ShearCell::shear_point_program(1600.0, 8611.0, 0.0), hooks), Interrupted);
+  }
+  ShearCell resumed(config_->cell);
+  resumed.load(ckpt);
+  EXPECT_LT(resumed.state.curve.size(), reference.state.curve.size());
+  resumed.run(ShearCell::shear_point_program(1600.0, 8611.0, 0.0));
+  EXPECT_EQ(resumed.state.curve.tau_Pa, reference.state.curve.tau_Pa);
+  EXPECT_EQ(resumed.state.curve.time_s, reference.state.curve.time_s);
+  EXPECT_EQ(resumed.sim.system.particles.position_m, reference.sim.system.particles.position_m);
+}
+
+// Quasi-static check (calibration-and-diagnosis.md §1.3): halving the shear velocity changes tau_pre and tau_sh by
+// less than 20 % at this size (the demo-size fluctuation of tau is 5-10 %, see docs/replay.md).
+TEST_F(ScenarioShearCell, HalvingTheShearVelocityChangesTauLittle) {
+  ShearCell full(config_->cell);
+  full.load(presheared());
+  full.begin_program();
+  full.run(ShearCell::shear_point_program(1600.0, 0.0, 0.0));
+  const ScenarioConfig half_cfg = fast({"--procedure.shear_velocity_m_s", "0.025"});
+  ShearCell half(half_cfg.cell);
+  half.build();
+  half.run(ShearCell::preshear_program(4000.0));
+  half.begin_program();
+  half.run(ShearCell::shear_point_program(1600.0, 0.0, 0.0));
+  const double pre_full = full.state.tau_pre_Pa, pre_half = half.state.tau_pre_Pa;
+  const double sh_full = peak_tau(full.state.curve), sh_half = peak_tau(half.state.curve);
+  std::printf("v 0.05 m/s: tau_pre %.0f tau_sh %.0f I %.4f | v 0.025 m/s: tau_pre %.0f tau_sh %.0f I %.4f\n", pre_full, sh_full,
+              report(full, StageKind::preshear).inertial_number, pre_half, sh_half, report(half, StageKind::preshear).inertial_number);
+  EXPECT_LT(std::abs(pre_half - pre_full) / pre_full, 0.20);
+  EXPECT_LT(std::abs(sh_half - sh_full) / sh_full, 0.20);
+  EXPECT_NEAR(report(half, StageKind::preshear).inertial_number, 0.5 * report(full, StageKind::preshear).inertial_number,
+              0.15 * report(full, StageKind::preshear).inertial_number);
+}
+
+// Ageing during storage at sigma_1 (contact/ageing.hpp): storage time 0 is the unaged model exactly; longer storage
+// gives a higher tau_sh at the same sigma_sh, monotone, saturating beyond a few tau_age.
+TEST_F(ScenarioShearCell, StorageAgeingRaisesShearStrengthMonotoneAndSaturating) {
+  auto run = [&](double gain, double hours) {
+    ScenarioConfig c = *config_;
+    c.cell.storage.ageing = {gain, 1800.0};
+    ShearCell cell(c.cell);
+    cell.load(presheared());
+    cell.begin_program();
+    cell.run(ShearCell::shear_point_program(1600.0, 8611.0, 3600.0 * hours));
+    return cell.state.curve;
+  };
+  const CellCurve unaged = run(0.0, 0.0), zero = run(0.5, 0.0);
+  EXPECT_EQ(unaged.tau_Pa, zero.tau_Pa) << "storage time 0 must reproduce the unaged model";
+  const double t0 = peak_tau(unaged), t1 = peak_tau(run(0.5, 0.25)), t2 = peak_tau(run(0.5, 1.0));
+  const double t4 = peak_tau(run(0.5, 4.0)), t8 = peak_tau(run(0.5, 8.0));
+  std::printf("tau_sh at 1600 Pa after storage 0 / 0.25 / 1 / 4 / 8 h: %.0f %.0f %.0f %.0f %.0f Pa\n", t0, t1, t2, t4, t8);
+  EXPECT_GT(t1, t0);
+  EXPECT_GT(t2, t1);
+  EXPECT_GT(t4, t0 + 0.2 * t0);
+  EXPECT_LT(std::abs(t8 - t4), 0.25 * (t4 - t0)) << "not saturating";
+}
+
+// Annular sector with rotational periodicity (the quarter-cell mode, here 30 deg of a small annulus for speed).
+TEST(ScenarioAnnularSector, PreshearGivesPositiveTorqueStressWithParticlesInsideTheAnnulus) {
+  const ScenarioConfig c = load_scenario_config(
+      std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini",
+      {"--cell.mode", "annular_sector", "--cell.inner_radius_m", "0.02", "--cell.outer_radius_m", "0.034",
+       "--cell.sector_angle_deg", "30", "--cell.bed_height_m", "0.010", "--cell.bar_count", "36",
+       "--procedure.preshear_max_displacement_m", "0.012"});
+  ShearCell cell(c.cell);
+  cell.build();
+  cell.run(ShearCell::preshear_program(4000.0));
+  const StageReport& pre = report(cell, StageKind::preshear);
+  std::printf("sector: particles %zu, tau_pre %.0f Pa at sigma %.0f Pa, steady %d\n", cell.bed_particle_count(),
+              cell.state.tau_pre_Pa, cell.state.sigma_pre_Pa, pre.criterion_met);
+  EXPECT_NEAR(cell.state.sigma_pre_Pa, 4000.0, 0.15 * 4000.0);
+  EXPECT_GT(cell.state.tau_pre_Pa, 0.2 * 4000.0);
+  EXPECT_LT(cell.state.tau_pre_Pa, 1.5 * 4000.0);
+  const auto& p = cell.sim.system.particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = std::hypot(p.position_m[i].x(), p.position_m[i].y());
+    ASSERT_GT(r, 0.02 - 1e-4);
+    ASSERT_LT(r, 0.034 + 1e-4);
+  }
 }

@@ -64,6 +64,19 @@ TEST(Diagnose, HiddenAgeingIsRankedFirstAndItsRefitReachesTheNoise) {
   for (const char* k : {"ranking", "verdict", "ties", "next_tests"}) EXPECT_TRUE(j.contains(k)) << k;
 }
 
+TEST(Diagnose, GpCalibratedDiagnosisNeedsFarFewerRuns) {
+  A ev;
+  const auto pts = measure(with(kTruthBase, A::kAgeingGain, 3.0), kTimeDesign, 11);
+  DiagnoseOptions opt;
+  opt.use_gp = true;
+  const auto d = diagnose(ev, pts, kFree, {}, EffectRegistry::builtin(), opt);
+  print("ageing, GP", d);
+  EXPECT_EQ(d.ranking[0].effect, "ageing");
+  EXPECT_EQ(d.verdict, "missing_effect");
+  EXPECT_LE(d.nrmse_with_effect, 1.5 * d.noise_nrmse);
+  EXPECT_LT(d.n_dem_runs, 250u);  // vs ~2400 with LM through the evaluator (3 replay groups per evaluation)
+}
+
 TEST(Diagnose, HiddenPlasticityWithTwoPreshearLevelsRanksDifferently) {
   A ev;
   const auto design = locus_design({0.0}, {4000.0, 8000.0}, {0.1, 0.2, 0.4, 0.8});
@@ -167,7 +180,7 @@ TEST(DiagnoseCli, AnalyticModelWritesDiagnosisAndCalibrationJson) {
                                        {"name": "material.surface_energy_J_m2", "unit": "J/m2", "lower": 0.5, "upper": 30}]})";
   }
   const std::string bin = RSTDEM_BINARY;
-  ASSERT_EQ(std::system((bin + " diagnose --measured " + dir + " --model analytic:" + dir + "/model.json --out " + dir + "/diag > /dev/null").c_str()), 0);
+  ASSERT_EQ(std::system((bin + " diagnose --calibrator gp --measured " + dir + " --model analytic:" + dir + "/model.json --out " + dir + "/diag > /dev/null").c_str()), 0);
   nlohmann::json d;
   std::ifstream(dir + "/diag/diagnosis.json") >> d;
   EXPECT_EQ(d["verdict"], "missing_effect");

@@ -83,7 +83,7 @@ TEST(RenderCli, EveryKindRendersWithoutDisplay) {
       {"contour", "--in " + cal.string(), {viz::okabe_ito()[6]}},
       {"parity", "--in " + cmp.string(), {c0, c1}},
       {"residuals", "--in " + (cmp / "comparison.csv").string(), {c0, viz::okabe_ito()[6]}},
-      {"curves", "--in " + exports[0].string() + " " + exports[1].string() + " --model " + exports[2].string(),
+      {"curves", "--in " + exports[0].string() + " " + exports[1].string() + " --model " + exports[2].string() + " --step shear",
        {c0, c1, c2}},
       {"bed", "--in " + vtk.string(), {}},
   };
@@ -118,4 +118,28 @@ TEST(RenderCli, BadInputsFailWithAMessage) {
   EXPECT_NE(run_rstdem("render yield-loci --in " + d.string() + " --out " + (d / "y.png").string(), d / "b.log"), 0);
   EXPECT_NE(slurp(d / "b.log").find("summary.json"), std::string::npos);
   EXPECT_FALSE(fs::exists(d / "y.png"));
+}
+
+TEST(RenderInputs, CurvesFromExports) {
+  const fs::path d = fresh_dir("render_inputs_curves");
+  const auto files = write_exports(d, 2);
+  const rst::Trial t = rst::read_export(files[0]);
+  const auto all = pipeline::curves_from_exports({files[0]}, {files[1]}, false);
+  ASSERT_EQ(all.series.size(), 2u);
+  EXPECT_EQ(all.series[0].x.size(), t.curve.size());
+  EXPECT_FALSE(all.series[0].dashed);
+  EXPECT_TRUE(all.series[1].dashed);
+  EXPECT_DOUBLE_EQ(all.series[0].x.back(), t.curve.time_s.back());
+  const auto shear = pipeline::curves_from_exports({files[0]}, {}, false, "shear");
+  std::size_t n = 0, first = t.curve.size();
+  for (std::size_t q = 0; q < t.curve.size(); ++q)
+    if (t.curve.step[q] == rst::Step::shear) {
+      ++n;
+      first = std::min(first, q);
+    }
+  ASSERT_GT(n, 0u);
+  ASSERT_EQ(shear.series[0].x.size(), n);
+  EXPECT_DOUBLE_EQ(shear.series[0].x.front(), 0.0);
+  EXPECT_DOUBLE_EQ(shear.series[0].y.front(), t.curve.tau_Pa[first]);
+  EXPECT_THROW(pipeline::curves_from_exports({files[0]}, {}, false, "nonsense"), std::runtime_error);
 }

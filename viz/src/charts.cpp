@@ -64,11 +64,18 @@ Figure render_yield_loci(const YieldLociInput& in, const FigureOptions& opt) {
   fix_range(chart, vtkAxis::BOTTOM, 0, xr);
   fix_range(chart, vtkAxis::LEFT, 0, yr);
 
+  std::vector<MohrCircle> drawn;  // time loci share the t = 0 steady-state circle: draw it once, first colour
   for (std::size_t k = 0; k < in.series.size(); ++k) {
     const auto& ser = in.series[k];
     const Rgb c = series_colour(k);
     for (const auto& circ : ser.circles) {
       if (!std::isfinite(circ.centre_Pa) || !(circ.radius_Pa > 0)) continue;
+      const bool dup = std::any_of(drawn.begin(), drawn.end(), [&](const MohrCircle& d) {
+        return d.dashed == circ.dashed && std::abs(d.centre_Pa - circ.centre_Pa) <= 1e-3 * circ.radius_Pa &&
+               std::abs(d.radius_Pa - circ.radius_Pa) <= 1e-3 * circ.radius_Pa;
+      });
+      if (dup) continue;
+      drawn.push_back(circ);
       std::vector<double> x, y;
       for (int a = 0; a <= 180; ++a) {
         const double t = a * M_PI / 180;

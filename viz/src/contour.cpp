@@ -4,6 +4,7 @@
 #include <vtkChartLegend.h>
 #include <vtkColorLegend.h>
 #include <vtkColorTransferFunction.h>
+#include <vtkContext2D.h>
 #include <vtkContextScene.h>
 #include <vtkImageData.h>
 #include <vtkNew.h>
@@ -67,6 +68,12 @@ public:
   void SetScene(vtkContextScene* scene) override {
     vtkColorLegend::SetScene(scene);
     if (this->Axis) this->Axis->SetScene(scene);
+  }
+  // A chart updates its children before painting; this legend sits directly in the scene, so update here
+  // (builds the colour texture, which Paint needs).
+  bool Paint(vtkContext2D* painter) override {
+    this->Update();
+    return vtkColorLegend::Paint(painter);
   }
 };
 vtkStandardNewMacro(vtkRstdemColorLegend);
@@ -241,7 +248,6 @@ Figure render_contour(const ContourInput& in, const FigureOptions& opt) {
                             static_cast<float>(40 * s), static_cast<float>(h)));
   style_text(bar->axis()->GetLabelProperties(), 20 * s);
   style_text(bar->axis()->GetTitleProperties(), 22 * s);
-  bar->Update();  // builds the colour texture; a chart would do this for its own children
   Figure f = render_chart(chart, opt, bar);
   f.colour = {lo, hi};
   return f;

@@ -20,8 +20,9 @@ struct LawTables {
   std::vector<Params> particle_wall;
 };
 
+// flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per contact).
 template <class Law, bool kRecord>
-void compute_forces(System& s, const LawTables<Law>& t) {
+[[gnu::flatten]] void compute_forces(System& s, const LawTables<Law>& t) {
   using contact::PairForce;
   using contact::PairKinematics;
   Particles& P = s.particles;

@@ -34,6 +34,10 @@ struct DiagnoseOptions {
   bool propose_next_tests = true;     // also when there is no tie: tests that would sharpen the ranking
   std::vector<double> moisture_levels_wt_pct = {4.0, 6.0};  // proposed when a candidate responds to moisture
   int refit_starts = 2;
+  /// Calibrate and refit with the GP surrogate (calibrate_gp) instead of LM through the evaluator: tens instead of
+  /// thousands of runs, the setting for the DEM replay.
+  bool use_gp = false;
+  GpCalibrationOptions gp;
 };
 
 struct CandidateResult {

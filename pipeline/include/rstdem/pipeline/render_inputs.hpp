@@ -32,9 +32,11 @@ viz::ContourInput contour_from_json(const nlohmann::json& j, std::optional<doubl
 /// model_Pa becomes NaN.
 std::vector<viz::ParityPoint> read_comparison_csv(const std::filesystem::path& file);
 /// Raw RST exports (data/README.md) as tau over time (or displacement when every file has it); files in
-/// `model` are drawn dashed. Folders are expanded to their *.csv files.
+/// `model` are drawn dashed. Folders are expanded to their *.csv files. With `step` (e.g. "shear") only that
+/// step's samples are kept and time / displacement count from its first sample.
 viz::CurvesInput curves_from_exports(const std::vector<std::filesystem::path>& measured,
-                                     const std::vector<std::filesystem::path>& model, bool by_displacement);
+                                     const std::vector<std::filesystem::path>& model, bool by_displacement,
+                                     const std::string& step = "");
 /// A particle frame: a .vtp, a *_particles.pvd (its last frame) or a folder with one (else its last *.vtp).
 std::filesystem::path locate_particle_frame(const std::filesystem::path& in);
 
@@ -47,6 +49,7 @@ struct RenderRequest {
   std::string ci_key = "ci80";              ///< "ci80" | "ci95"
   std::optional<double> time_h;             ///< contour: targets of this consolidation time
   bool by_displacement = false;             ///< curves: x = displacement instead of time
+  std::string step;                         ///< curves: only this step (e.g. "shear"); empty = whole curve
   viz::BedOptions bed;
 };
 /// yield-loci, flow-function, contour, parity, residuals, curves, bed.

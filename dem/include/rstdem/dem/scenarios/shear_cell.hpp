@@ -53,8 +53,8 @@ struct CellGeometry {
 /// [procedure]: velocities, servo, criteria. See docs/replay.md "Procedure" for the reasoning behind each default.
 struct ProcedureSettings {
   double shear_velocity_m_s = 0.05;      ///< bottom plate speed (box) / bottom ring speed at the mean radius (sector)
-  double sample_interval_s = 5e-4;       ///< one curve sample = the mean over this much DEM time
-  double servo_gain_m_Pa_s = 5e-5;       ///< lid speed per unit stress error
+  double sample_interval_s = 2e-3;       ///< one curve sample = the mean over this much DEM time
+  double servo_gain_m_Pa_s = 1e-4;       ///< lid speed per unit stress error
   double servo_max_speed_m_s = 0.05;
   double settle_time_s = 0.03;           ///< gravity settling before compression (minimum)
   double settle_max_time_s = 0.3;
@@ -63,8 +63,8 @@ struct ProcedureSettings {
   double stress_hold_time_s = 5e-3;      ///< window (and minimum duration) of a stress change
   double stress_max_time_s = 0.2;
   int steady_window_samples = 30;        ///< steady state: same formula as rst_analysis SteadyStateCriterion
-  double steady_max_rel_std = 0.03;
-  double steady_max_rel_drift = 0.03;
+  double steady_max_rel_std = 0.08;      ///< demo-size beds fluctuate by 5-10 % (docs/replay.md)
+  double steady_max_rel_drift = 0.08;
   double preshear_min_displacement_m = 0.004;
   double preshear_max_displacement_m = 0.03;
   double shear_back_tau_fraction = 0.05;  ///< shear back until tau <= fraction * tau_pre ("tau ~ 0")
