@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <map>
 #include <numbers>
@@ -57,22 +58,40 @@ AnalysisInput load_inputs(const std::vector<fs::path>& inputs, const std::option
       throw InputError(t.source_file, 0, "test_id", "test id '" + t.meta.test_id + "' also used by " + it->second);
     in.trials.push_back(std::move(t));
   };
-  for (const auto& f : expand_inputs(inputs)) {
-    switch (detect_input_kind(f)) {
-      case InputKind::raw_export: add_trial(read_export(f)); break;
-      case InputKind::points_table:
-        for (auto& r : read_points_table(f)) {
-          in.table_rows.push_back(std::move(r));
-          in.table_files.push_back(f.string());
-        }
-        break;
-      case InputKind::rst01:
-        if (!rst01)
-          throw InputError(f.string(), 1, "sigma_sh_Pa",
-                           "RST-01.pc time series (time + force columns) detected: give its normal stresses with "
-                           "--rst01-sigma-sh-Pa (and the lever geometry if not the GFZ defaults)");
-        for (auto& t : read_rst01(f, *rst01)) add_trial(std::move(t));
-        break;
+  // Files are parsed in parallel (OpenMP) into per-file slots, then merged in input order, so results and the
+  // reported error (the first failing file in order) do not depend on the thread count.
+  const auto files = expand_inputs(inputs);
+  struct Parsed {
+    std::vector<Trial> trials;
+    std::vector<PointRow> rows;
+    std::exception_ptr error;
+  };
+  std::vector<Parsed> parsed(files.size());
+#pragma omp parallel for schedule(dynamic, 8)
+  for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(files.size()); ++i) {
+    const auto& f = files[i];
+    try {
+      switch (detect_input_kind(f)) {
+        case InputKind::raw_export: parsed[i].trials.push_back(read_export(f)); break;
+        case InputKind::points_table: parsed[i].rows = read_points_table(f); break;
+        case InputKind::rst01:
+          if (!rst01)
+            throw InputError(f.string(), 1, "sigma_sh_Pa",
+                             "RST-01.pc time series (time + force columns) detected: give its normal stresses with "
+                             "--rst01-sigma-sh-Pa (and the lever geometry if not the GFZ defaults)");
+          parsed[i].trials = read_rst01(f, *rst01);
+          break;
+      }
+    } catch (...) {
+      parsed[i].error = std::current_exception();
+    }
+  }
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    if (parsed[i].error) std::rethrow_exception(parsed[i].error);
+    for (auto& t : parsed[i].trials) add_trial(std::move(t));
+    for (auto& r : parsed[i].rows) {
+      in.table_rows.push_back(std::move(r));
+      in.table_files.push_back(files[i].string());
     }
   }
   return in;

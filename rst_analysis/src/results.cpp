@@ -194,7 +194,7 @@ void write_results(const fs::path& dir, const AnalysisResult& r, const AnalysisI
     for (const auto& t : input.trials) {
       std::string name = t.meta.test_id;
       for (char& c : name)
-        if (c == '/' || c == '.') c = '_';  // HDF5 path separator; '.' would read as a relative path
+        if (c == '/') c = '_';  // HDF5 path separator
       auto g = h5::require_group(tg, name);
       const auto& c = t.curve;
       h5::write(g, "time_s", c.time_s);

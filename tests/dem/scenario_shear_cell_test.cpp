@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include "rstdem/dem/scenarios/scenario_config.hpp"
 
@@ -133,27 +134,39 @@ TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
   EXPECT_EQ(resumed.sim.system.particles.position_m, reference.sim.system.particles.position_m);
 }
 
-// Quasi-static check (calibration-and-diagnosis.md §1.3): halving the shear velocity changes tau_pre and tau_sh by
-// less than 20 % at this size (the demo-size fluctuation of tau is 5-10 %, see docs/replay.md).
+// Quasi-static check (calibration-and-diagnosis.md §1.3): halving the shear velocity changes the preshear tau
+// (mean over the second half of a fixed 20 mm travel) and the peak tau_sh by less than 15 % at this size (the
+// demo-size fluctuation of tau is 5-10 %, see docs/replay.md).
 TEST_F(ScenarioShearCell, HalvingTheShearVelocityChangesTauLittle) {
-  ShearCell full(config_->cell);
-  full.load(presheared());
-  full.begin_program();
-  full.run(ShearCell::shear_point_program(1600.0, 0.0, 0.0));
-  const ScenarioConfig half_cfg = fast({"--procedure.shear_velocity_m_s", "0.025"});
-  ShearCell half(half_cfg.cell);
-  half.build();
-  half.run(ShearCell::preshear_program(4000.0));
-  half.begin_program();
-  half.run(ShearCell::shear_point_program(1600.0, 0.0, 0.0));
-  const double pre_full = full.state.tau_pre_Pa, pre_half = half.state.tau_pre_Pa;
-  const double sh_full = peak_tau(full.state.curve), sh_half = peak_tau(half.state.curve);
+  auto run = [&](const char* velocity) {
+    const ScenarioConfig c = fast({"--procedure.shear_velocity_m_s", velocity, "--procedure.preshear_min_displacement_m", "0.02",
+                                   "--procedure.preshear_max_displacement_m", "0.02"});
+    auto cell = std::make_unique<ShearCell>(c.cell);
+    cell->build();
+    cell->run(ShearCell::preshear_program(4000.0));
+    cell->begin_program();
+    cell->run(ShearCell::shear_point_program(1600.0, 0.0, 0.0));
+    return cell;
+  };
+  auto steady_mean = [](const ShearCell& cell) {
+    const CellCurve& c = cell.state.curve;
+    double start = 1e300, sum = 0;
+    int n = 0;
+    for (std::size_t i = 0; i < c.size(); ++i)
+      if (c.step[i] == 0) start = std::min(start, c.displacement_m[i]);
+    for (std::size_t i = 0; i < c.size(); ++i)
+      if (c.step[i] == 0 && c.displacement_m[i] >= start + 0.01) sum += c.tau_Pa[i], ++n;
+    return sum / n;
+  };
+  const auto full = run("0.05"), half = run("0.025");
+  const double pre_full = steady_mean(*full), pre_half = steady_mean(*half);
+  const double sh_full = peak_tau(full->state.curve), sh_half = peak_tau(half->state.curve);
+  const double i_full = report(*full, StageKind::preshear).inertial_number, i_half = report(*half, StageKind::preshear).inertial_number;
   std::printf("v 0.05 m/s: tau_pre %.0f tau_sh %.0f I %.4f | v 0.025 m/s: tau_pre %.0f tau_sh %.0f I %.4f\n", pre_full, sh_full,
-              report(full, StageKind::preshear).inertial_number, pre_half, sh_half, report(half, StageKind::preshear).inertial_number);
-  EXPECT_LT(std::abs(pre_half - pre_full) / pre_full, 0.20);
-  EXPECT_LT(std::abs(sh_half - sh_full) / sh_full, 0.20);
-  EXPECT_NEAR(report(half, StageKind::preshear).inertial_number, 0.5 * report(full, StageKind::preshear).inertial_number,
-              0.15 * report(full, StageKind::preshear).inertial_number);
+              i_full, pre_half, sh_half, i_half);
+  EXPECT_LT(std::abs(pre_half - pre_full) / pre_full, 0.15);
+  EXPECT_LT(std::abs(sh_half - sh_full) / sh_full, 0.15);
+  EXPECT_NEAR(i_half, 0.5 * i_full, 0.15 * i_full);
 }
 
 // Ageing during storage at sigma_1 (contact/ageing.hpp): storage time 0 is the unaged model exactly; longer storage

@@ -4,6 +4,7 @@
 
 #include "render_fixtures.hpp"
 #include "rstdem/pipeline/render_inputs.hpp"
+#include "rstdem/rst_analysis/io.hpp"
 
 using namespace rstdem;
 using namespace rstdem::test;

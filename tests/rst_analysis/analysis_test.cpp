@@ -160,3 +160,18 @@ TEST(Analysis, ExtraConfidenceLevelAndDefectThresholdSwitch) {
   EXPECT_LT(q["ci90"][0].get<double>(), q["ci80"][0].get<double>());
   EXPECT_GT(q["ci90"][0].get<double>(), q["ci95"][0].get<double>());
 }
+
+TEST(Analysis, StoreHoldsTheTrialCurves) {
+  SynthSettings s;
+  s.replicates = 1;
+  AnalysisInput in;
+  in.trials = generate_rst_set(s);
+  const auto r = analyse(in, {});
+  const auto out = fs::temp_directory_path() / "rstdem_analysis_test" / "store";
+  write_results(out, r, in);
+  auto f = rstdem::h5::open_file(out / "analysis.h5", false);
+  auto g = rstdem::h5::open_group(f, "trials/t0.5h_s1600Pa_r1");
+  EXPECT_EQ(rstdem::h5::read_doubles(g, "tau_Pa").size(), in.trials[6].curve.size());
+  EXPECT_EQ(rstdem::h5::attr_string(g, "status"), "kept");
+  EXPECT_DOUBLE_EQ(rstdem::h5::attr_double(g, "consolidation_time_h"), 0.5);
+}
