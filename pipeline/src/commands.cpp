@@ -17,6 +17,7 @@ int cmd_synth_rst(int, char**);
 int cmd_contact(int, char**);
 int cmd_replay(int, char**);
 int cmd_bed(int, char**);
+int cmd_sweep(int, char**);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
@@ -31,6 +32,7 @@ const std::vector<Command>& commands() {
       {"contact", "drive one contact through an overlap path", cmd_contact},
       {"replay", "DEM replay of ring shear tests (exports or plans) -> curves, summary.json", cmd_replay},
       {"bed", "time-consolidated DEM bed (after-consolidation relations) as a checkpoint", cmd_bed},
+      {"sweep", "run many replays (local pool or MPI), resumable", cmd_sweep},
   };
   return table;
 }

@@ -256,7 +256,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
       ShearCell cell(sc.cell);
       if (fs::exists(in_progress)) cell.load(in_progress);
       else cell.build();
-      progress.label = gkey + " preshear";
+      progress.label = gkey + " preshear, " + std::to_string(cell.bed_particle_count()) + " particles";
       run_with_hooks(cell, ShearCell::preshear_program(c.sigma_pre_Pa), in_progress);
       cell.save(presheared);
       fs::remove(in_progress);

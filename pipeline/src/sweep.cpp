@@ -4,9 +4,11 @@
 #include <mpi.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <deque>
@@ -35,10 +37,11 @@ constexpr const char* kFormat = "rstdem-sweep-1";
 const std::set<std::string> kReserved = {"status", "error", "wall_time_s"};
 constexpr const char* kConditionsDataset = "conditions";
 
-std::string g17(double v) {
+// Shortest text that reads back to the same double (0.2, not 0.20000000000000001): exact and readable.
+std::string shortest(double v) {
   char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
 }
 
 std::string trim(const std::string& s) {
@@ -309,7 +312,8 @@ bool run_local(const Pending& pending, hid_t file, const SweepTask& task, const 
   jobs = static_cast<unsigned>(std::min<std::size_t>(jobs, todo.size()));
   std::atomic<std::size_t> next{0};
   std::mutex m;
-  std::condition_variable cv;
+  std::condition_variable cv, cv_written;
+  std::vector<char> written(todo.size(), 0);
   struct Done {
     std::size_t index;
     RunResult result;
@@ -330,9 +334,11 @@ bool run_local(const Pending& pending, hid_t file, const SweepTask& task, const 
         if (i >= todo.size()) break;
         bool intr = false;
         RunResult r = run_one(task, *todo[i], opt.interrupt, &intr);
-        std::lock_guard<std::mutex> lk(m);
+        std::unique_lock<std::mutex> lk(m);
         queue.push_back({i, std::move(r), intr});
         cv.notify_one();
+        // Take the next run only once this result is on disk: a finished run is never lost to a kill.
+        cv_written.wait(lk, [&] { return written[i] || stop_all; });
       }
       std::lock_guard<std::mutex> lk(m);
       ++exited;
@@ -349,18 +355,20 @@ bool run_local(const Pending& pending, hid_t file, const SweepTask& task, const 
     lk.unlock();
     if (d.interrupted) {
       interrupted = true;
-      continue;
+    } else if (!error) {
+      try {
+        write_run(file, *todo[d.index], d.result);
+        ++*computed;
+        progress.finished(d.result.status == RunStatus::failed);
+      } catch (...) {
+        error = std::current_exception();
+      }
     }
-    if (error) continue;
-    try {
-      write_run(file, *todo[d.index], d.result);
-      ++*computed;
-      progress.finished(d.result.status == RunStatus::failed);
-    } catch (...) {
-      error = std::current_exception();
-      std::lock_guard<std::mutex> lk2(m);
-      stop_all = true;
-    }
+    lk.lock();
+    written[d.index] = 1;
+    if (error) stop_all = true;
+    lk.unlock();
+    cv_written.notify_all();
   }
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
@@ -468,7 +476,7 @@ const char* to_string(RunStatus s) { return s == RunStatus::ok ? "ok" : "failed"
 
 std::string run_id_for(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
   std::string text;
-  for (const auto& [k, v] : p) text += k + "=" + g17(v) + ";";
+  for (const auto& [k, v] : p) text += k + "=" + shortest(v) + ";";
   text += "|";
   for (const auto& c : conditions) text += c.label() + "@" + c.group_key() + ";";
   std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64
@@ -694,13 +702,13 @@ void write_sweep_csv(const SweepPlan& plan, const SweepSummary& summary, const f
       out << id << "," << (it == summary.results.end() ? "pending" : to_string(it->second.status));
       for (const auto& k : keys) {
         const auto p = spec->parameters.find(k);
-        out << "," << (p == spec->parameters.end() ? "" : g17(p->second));
+        out << "," << (p == spec->parameters.end() ? "" : shortest(p->second));
       }
       for (const auto& k : outputs) {
         out << ",";
         if (it == summary.results.end()) continue;
         const auto o = it->second.outputs.find(k);
-        if (o != it->second.outputs.end()) out << g17(o->second);
+        if (o != it->second.outputs.end()) out << shortest(o->second);
       }
       std::string err = it == summary.results.end() ? "" : it->second.error;
       for (char& c : err)

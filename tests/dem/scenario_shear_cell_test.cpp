@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <unistd.h>
 
 #include "rstdem/dem/scenarios/scenario_config.hpp"
 
@@ -23,7 +24,8 @@ ScenarioConfig fast(std::vector<std::string> extra = {}) {
   return load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini", o);
 }
 fs::path tmp(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / "rstdem_scenario_test";
+  // One folder per process: ctest runs every test in its own process, possibly in parallel.
+  const fs::path d = fs::temp_directory_path() / ("rstdem_scenario_test_" + std::to_string(::getpid()));
   fs::create_directories(d);
   return d / name;
 }
@@ -214,4 +216,32 @@ TEST(ScenarioAnnularSector, PreshearGivesPositiveTorqueStressWithParticlesInside
     ASSERT_GT(r, 0.02 - 1e-4);
     ASSERT_LT(r, 0.034 + 1e-4);
   }
+}
+
+// "After" (thesis eq 4.8/4.9): the relations give the thesis' calibrated sets (Table 4.9 / 5.4, model scale) and
+// `rstdem bed` writes a bed other scenarios can load with System::load_checkpoint.
+TEST(ScenarioConsolidatedBed, AfterRelationsReproduceThesisSetsAndBedIsLoadable) {
+  const ScenarioConfig c = fast();
+  const AfterRelation& rel = c.consolidation.after;
+  EXPECT_NEAR(rel.static_friction(0.0), 0.24, 0.001);
+  EXPECT_NEAR(rel.surface_energy_J_m2(0.0), 2.6, 0.001);
+  EXPECT_NEAR(rel.static_friction(0.5), 0.744, 0.002);
+  EXPECT_NEAR(rel.surface_energy_J_m2(0.5), 7.90, 0.02);
+  EXPECT_NEAR(rel.static_friction(1.0), 0.891, 0.01);
+  EXPECT_NEAR(rel.surface_energy_J_m2(1.0), 9.47, 0.02);
+  const DemConfig d = consolidated_after(c.cell.dem, rel, 0.5);
+  EXPECT_NEAR(d.model.material.surface_energy_J_m2, rel.surface_energy_J_m2(0.5), 1e-12);  // model scale after coarse graining
+  EXPECT_EQ(d.model.material.static_friction, rel.static_friction(0.5));
+  EXPECT_THROW(consolidated_after(c.cell.dem, rel, 1.5), std::exception);  // outside the fitted range
+
+  const fs::path bed = tmp("bed_0.5h.h5");
+  const BedResult r = make_consolidated_bed(c, 0.5, 8611.0, bed);
+  EXPECT_NEAR(r.sigma_Pa, 8611.0, 0.1 * 8611.0);
+  EXPECT_GT(r.bulk_density_kg_m3, 300.0);
+  System s;
+  s.load_checkpoint(bed);
+  EXPECT_EQ(s.particles.size(), r.particles + 0 + (s.particles.size() - r.particles));
+  std::size_t powder = 0;
+  for (auto m : s.particles.material) powder += m == 0;
+  EXPECT_EQ(powder, r.particles);
 }

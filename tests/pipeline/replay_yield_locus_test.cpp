@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "rstdem/pipeline/replay.hpp"
@@ -16,7 +17,7 @@ using namespace rstdem;
 namespace {
 const std::string kConfig = std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini";
 const std::vector<std::string> kSmall = {"--cell.box_length_m", "0.016", "--cell.box_width_m", "0.012", "--cell.bed_height_m", "0.010"};
-fs::path out_dir() { return fs::temp_directory_path() / "rstdem_replay_test"; }
+fs::path out_dir() { return fs::temp_directory_path() / ("rstdem_replay_test_" + std::to_string(::getpid())); }
 }  // namespace
 
 TEST(ReplayYieldLocus, ThesisZeroHourLocusHasPositiveSlopeAndConsistentPreshear) {

@@ -52,7 +52,7 @@ struct RunResult {
 /// Throwing records the run as failed with e.what().
 using SweepTask = std::function<RunResult(const RunSpec&)>;
 
-/// "p" + 16 hex digits of a 64-bit FNV-1a hash of the parameters (%.17g) and the condition labels/group keys.
+/// "p" + 16 hex digits of a 64-bit FNV-1a hash of the parameters (shortest round-trip text) and the condition labels/group keys.
 std::string run_id_for(const ParameterSet& p, const std::vector<TestCondition>& conditions);
 
 class SweepPlan {
@@ -114,7 +114,7 @@ std::map<std::string, RunResult> read_sweep_store(const std::filesystem::path& s
                                                    std::map<std::string, ParameterSet>* specs = nullptr);
 
 /// Summary CSV of the planned runs, sorted by run_id: run_id,status,<parameter keys>,<output names>,error.
-/// Numbers are written with %.17g so that the file is bit-for-bit comparable between runs.
+/// Numbers are written as the shortest text that reads back exactly, so files compare bit for bit.
 void write_sweep_csv(const SweepPlan& plan, const SweepSummary& summary, const std::filesystem::path& csv_path);
 
 // --- model evaluators through the sweep runner ---------------------------------------------------------------

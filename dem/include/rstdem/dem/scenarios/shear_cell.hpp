@@ -10,8 +10,8 @@
 //    radial bars. The trough (bottom ring + both cylinders) rotates, the lid is held: torque on the lid gives
 //    tau = 3 T / (theta (r_o^3 - r_i^3)), the uniform-tau annulus convention with theta the sector angle
 //    (= 3 T_full / (2 pi (r_o^3 - r_i^3)) for the full cell; calibration-and-diagnosis.md §1.4).
-// Normal stress: the lid moves vertically with speed v = servo_gain_m_Pa_s * (sigma_target - sigma) (clamped to
-// servo_max_speed_m_s), sigma = lid normal force / A, evaluated every step; the error is logged per sample.
+// Normal stress: the lid moves down with speed v = servo_gain_m_Pa_s * (sigma_target - sigma) (up when negative,
+// clamped to servo_max_speed_m_s), sigma = lid normal force / A, every step; the error is logged per sample.
 //
 // Procedure (Schulze; rst-analysis.md §1.1): fill, settle, compress to sigma_pre, preshear to steady state, shear
 // back until tau ~ 0; then per shear point (a branch from the checkpoint after shear back): [load to the
