@@ -6,6 +6,7 @@
 
 #include "rstdem/common/h5.hpp"
 #include "rstdem/dem/simulation.hpp"
+#include "rstdem/dem/mesh.hpp"
 #include "rstdem/dem/system.hpp"
 
 namespace rstdem::dem {
@@ -120,6 +121,25 @@ void System::write_state(hid_t root) const {
   write_vec3(wg, "point_at_build_m", wall_point_at_build_m_);
   h5::write(wg, "radius_m", radius); h5::write(wg, "servo_target_N", target);
   h5::write(wg, "servo_gain_m_Ns", gain); h5::write(wg, "servo_max_speed_m_s", vmax);
+  // Mesh walls: orientation quaternions (w, x, y, z; identity for the other shapes) now and at the last build,
+  // triangle counts per wall and all body-frame vertices [3 * triangles, 3] in wall order.
+  std::vector<double> orientation, orientation_at_build;
+  std::vector<std::int64_t> tri_count;
+  std::vector<Vec3> vertices;
+  auto push_q = [](std::vector<double>& out, const Eigen::Quaterniond& q) {
+    out.insert(out.end(), {q.w(), q.x(), q.y(), q.z()});
+  };
+  for (std::size_t k = 0; k < walls.size(); ++k) {
+    const Wall& w = walls[k];
+    push_q(orientation, w.mesh_orientation);
+    push_q(orientation_at_build, k < wall_orientation_at_build_.size() ? wall_orientation_at_build_[k] : w.mesh_orientation);
+    tri_count.push_back(static_cast<std::int64_t>(w.mesh_triangles_m.size()));
+    for (const Triangle& t : w.mesh_triangles_m) vertices.insert(vertices.end(), {t.a, t.b, t.c});
+  }
+  h5::write(wg, "mesh_orientation", orientation, {static_cast<hsize_t>(walls.size()), 4});
+  h5::write(wg, "mesh_orientation_at_build", orientation_at_build, {static_cast<hsize_t>(walls.size()), 4});
+  h5::write(wg, "mesh_triangle_count", tri_count);
+  write_vec3(wg, "mesh_vertices_m", vertices);
 
   h5::Handle perg = h5::require_group(root, "periodicity");
   const Periodicity& P = periodicity;
@@ -208,6 +228,26 @@ void System::read_state(hid_t root) {
     w.force_N = force.at(k); w.torque_Nm = torque.at(k); w.radius_m = radius.at(k); w.servo_target_N = target.at(k);
     w.servo_gain_m_Ns = gain.at(k); w.servo_max_speed_m_s = vmax.at(k);
     s.walls.push_back(w);
+  }
+  // Checkpoints written before mesh walls existed have none of these datasets: identity orientations.
+  s.wall_orientation_at_build_.assign(s.walls.size(), Eigen::Quaterniond::Identity());
+  if (h5::exists(wg, "mesh_orientation")) {
+    const auto q = h5::read_doubles(wg, "mesh_orientation"), qb = h5::read_doubles(wg, "mesh_orientation_at_build");
+    const auto tri_count = h5::read_int64(wg, "mesh_triangle_count");
+    const auto vertices = vec3s(h5::read_doubles(wg, "mesh_vertices_m"));
+    if (q.size() != 4 * s.walls.size() || qb.size() != q.size() || tri_count.size() != s.walls.size())
+      throw std::runtime_error("checkpoint: mesh wall arrays do not match the number of walls");
+    std::size_t v = 0;
+    for (std::size_t k = 0; k < s.walls.size(); ++k) {
+      Wall& w = s.walls[k];
+      w.mesh_orientation = Eigen::Quaterniond(q[4 * k], q[4 * k + 1], q[4 * k + 2], q[4 * k + 3]);
+      s.wall_orientation_at_build_[k] = Eigen::Quaterniond(qb[4 * k], qb[4 * k + 1], qb[4 * k + 2], qb[4 * k + 3]);
+      for (std::int64_t t = 0; t < tri_count[k]; ++t, v += 3) {
+        if (v + 3 > vertices.size()) throw std::runtime_error("checkpoint: too few mesh vertices");
+        w.mesh_triangles_m.push_back({vertices[v], vertices[v + 1], vertices[v + 2]});
+      }
+    }
+    if (v != vertices.size()) throw std::runtime_error("checkpoint: mesh vertex count does not match the triangle counts");
   }
 
   h5::Handle perg = h5::open_group(root, "periodicity");

@@ -113,7 +113,10 @@ std::vector<double> Simulation::particle_stress_Pa() const {
     const Vec3 f = s.record.wall_force_on_particle_N[c];
     const Wall& w = s.walls[static_cast<std::size_t>(s.wall_contacts.wall[c])];
     Vec3 n = w.normal;
-    if (w.shape != WallShape::Plane) {
+    if (w.shape == WallShape::Mesh) {
+      double dist;
+      if (!mesh_closest(w, p.position_m[i], dist, n)) continue;
+    } else if (w.shape != WallShape::Plane) {
       const Vec3 r = p.position_m[i] - w.point_m;
       n = (r - r.dot(w.normal) * w.normal).normalized();
       if (w.shape == WallShape::CylinderInside) n = -n;

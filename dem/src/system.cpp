@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "rstdem/dem/mesh.hpp"
+
 namespace rstdem::dem {
 
 namespace {
@@ -59,11 +61,21 @@ int System::add_wall(const Wall& wall) {
   Wall w = wall;
   if (w.normal.norm() == 0.0) throw std::invalid_argument("add_wall: zero normal/axis");
   w.normal.normalize();
-  if (w.shape != WallShape::Plane && !(w.radius_m > 0.0)) throw std::invalid_argument("add_wall: cylinder radius must be > 0");
-  if (w.angular_velocity_rad_s.cross(w.normal).norm() > 1e-12 * (1.0 + w.angular_velocity_rad_s.norm()))
-    throw std::invalid_argument("add_wall: spin must be along the plane normal / cylinder axis (surface-invariant)");
+  if (w.shape == WallShape::Mesh) {
+    // A mesh really rotates (orientation accumulated in kick_drift), so any spin axis is allowed.
+    if (w.mesh_triangles_m.empty()) throw std::invalid_argument("add_wall: mesh wall without triangles");
+    for (const Triangle& t : w.mesh_triangles_m)
+      if (!(t.b - t.a).cross(t.c - t.a).allFinite() || (t.b - t.a).cross(t.c - t.a).norm() == 0.0)
+        throw std::invalid_argument("add_wall: degenerate or non-finite mesh triangle");
+    w.mesh_orientation.normalize();
+  } else {
+    if (w.shape != WallShape::Plane && !(w.radius_m > 0.0)) throw std::invalid_argument("add_wall: cylinder radius must be > 0");
+    if (w.angular_velocity_rad_s.cross(w.normal).norm() > 1e-12 * (1.0 + w.angular_velocity_rad_s.norm()))
+      throw std::invalid_argument("add_wall: spin must be along the plane normal / cylinder axis (surface-invariant)");
+  }
   walls.push_back(w);
   wall_point_at_build_m_.push_back(w.point_m);
+  wall_orientation_at_build_.push_back(w.mesh_orientation);
   max_displacement2_m2_ = std::numeric_limits<double>::infinity();
   forces_valid = false;
   return static_cast<int>(walls.size()) - 1;
@@ -194,9 +206,36 @@ void System::kick_drift() {
     wl.point_m += dt * wl.velocity_m_s;
     wl.force_N.setZero();
     wl.torque_Nm.setZero();
+    if (wl.shape == WallShape::Mesh) {
+      mesh_drift_(k);
+      continue;
+    }
     if (max_displacement2_m2_ != std::numeric_limits<double>::infinity())
       max_displacement2_m2_ = std::max(max_displacement2_m2_, (wl.point_m - wall_point_at_build_m_[k]).squaredNorm());
   }
+}
+
+// Mesh rotation by |w| dt about w (exact for a constant spin), then the largest vertex displacement since the
+// last build enters the skin/2 criterion: translation and rotation together.
+void System::mesh_drift_(std::size_t k) {
+  Wall& wl = walls[k];
+  const double dt = settings.dt_s;
+  const double wn = wl.angular_velocity_rad_s.norm();
+  if (wn > 0.0) {
+    wl.mesh_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(wn * dt, wl.angular_velocity_rad_s / wn)) * wl.mesh_orientation;
+    wl.mesh_orientation.normalize();
+  }
+  if (max_displacement2_m2_ == std::numeric_limits<double>::infinity()) return;
+  if (k >= wall_orientation_at_build_.size()) {  // wall appended to `walls` directly: lists are stale
+    max_displacement2_m2_ = std::numeric_limits<double>::infinity();
+    return;
+  }
+  const Mat3 dR = wl.mesh_orientation.toRotationMatrix() - wall_orientation_at_build_[k].toRotationMatrix();
+  const Vec3 dp = wl.point_m - wall_point_at_build_m_[k];
+  double d2 = 0.0;
+  for (const Triangle& t : wl.mesh_triangles_m)
+    for (const Vec3* v : {&t.a, &t.b, &t.c}) d2 = std::max(d2, (dp + dR * *v).squaredNorm());
+  max_displacement2_m2_ = std::max(max_displacement2_m2_, d2);
 }
 
 bool System::needs_rebuild() const {
@@ -542,10 +581,23 @@ void System::rebuild_neighbours() {
   nw.touching.clear();
   nw.history.clear();
   group(wrec_owner, rstart, ridx);
+  // Mesh walls: world bounding boxes once per rebuild; the exact mesh distance only for particles near them.
+  std::vector<Vec3> mesh_lo(walls.size(), Vec3::Zero()), mesh_hi(walls.size(), Vec3::Zero());
+  for (std::size_t w = 0; w < walls.size(); ++w)
+    if (walls[w].shape == WallShape::Mesh) mesh_bounds(walls[w], mesh_lo[w], mesh_hi[w]);
   for (std::size_t i = 0; i < n; ++i) {
     const double cut = p.radius_m[i] + max_interaction_range_m + settings.skin_m;
     for (std::size_t w = 0; w < walls.size(); ++w) {
-      if (wall_distance(walls[w], p.position_m[i]) >= cut) continue;
+      if (walls[w].shape == WallShape::Mesh) {
+        const Vec3& x = p.position_m[i];
+        const Vec3 out = (mesh_lo[w] - x).cwiseMax(x - mesh_hi[w]).cwiseMax(0.0);  // distance vector to the box
+        if (out.squaredNorm() >= cut * cut) continue;
+        double dist;
+        Vec3 nrm;
+        if (mesh_closest(walls[w], x, dist, nrm) && dist >= cut) continue;
+      } else if (wall_distance(walls[w], p.position_m[i]) >= cut) {
+        continue;
+      }
       ContactHistory h{};
       std::uint8_t touching = 0;
       for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
@@ -565,7 +617,11 @@ void System::rebuild_neighbours() {
 
   position_at_build_m_.assign(p.position_m.begin(), p.position_m.end());
   wall_point_at_build_m_.resize(walls.size());
-  for (std::size_t w = 0; w < walls.size(); ++w) wall_point_at_build_m_[w] = walls[w].point_m;
+  wall_orientation_at_build_.resize(walls.size());
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    wall_point_at_build_m_[w] = walls[w].point_m;
+    wall_orientation_at_build_[w] = walls[w].mesh_orientation;
+  }
   max_displacement2_m2_ = 0.0;
   record_valid = false;
   ++rebuild_count;

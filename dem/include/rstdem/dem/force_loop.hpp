@@ -6,6 +6,7 @@
 #include <limits>
 #include <vector>
 
+#include "rstdem/dem/mesh.hpp"
 #include "rstdem/dem/system.hpp"
 
 namespace rstdem::dem {
@@ -139,6 +140,9 @@ template <class Law, bool kRecord>
     if (wall.shape == WallShape::Plane) {
       dist = r.dot(wall.normal);
       nrm = wall.normal;
+    } else if (wall.shape == WallShape::Mesh) {
+      // One contact per (particle, mesh): the closest point over all triangles (mesh.hpp, out of line).
+      if (!mesh_closest(wall, x[i], dist, nrm)) continue;
     } else {
       const Vec3 radial = r - r.dot(wall.normal) * wall.normal;
       const double rho = radial.norm();

@@ -51,12 +51,20 @@ enum class WallShape : std::uint8_t {
   Plane = 0,            ///< infinite plane through `point_m` with unit `normal` pointing into the particle region
   CylinderInside = 1,   ///< particles inside a cylinder (outer wall of an annulus); axis through point_m along normal
   CylinderOutside = 2,  ///< particles outside a cylinder (inner wall of an annulus)
+  Mesh = 3,             ///< rigid triangle mesh (boxes, bars; mesh.hpp), vertices in the body frame about point_m
+};
+
+/// One triangle of a mesh wall, vertices in the wall's body frame relative to `point_m` (two-sided).
+struct Triangle {
+  Vec3 a = Vec3::Zero(), b = Vec3::Zero(), c = Vec3::Zero();
 };
 
 /// A rigid wall. It translates with `velocity_m_s` (its geometry moves) and may spin with
 /// `angular_velocity_rad_s` about the axis through `point_m`; the spin must leave the surface invariant
 /// (plane: spin along the normal; cylinder: along its axis), so it only enters the surface velocity.
-/// Servo (force control, planes): the wall moves along `normal` with speed
+/// Mesh walls really rotate: world vertex = point_m + R(mesh_orientation) * body vertex, the orientation
+/// accumulating angular_velocity_rad_s (any direction) every step; `normal` is then only the servo direction.
+/// Servo (force control, planes and meshes): the wall moves along `normal` with speed
 ///   v_n = servo_gain_m_Ns * (servo_target_N - load_N),  load_N = -(force_N . normal) (compressive load >= 0),
 /// clamped to +-servo_max_speed_m_s: too little load moves the wall into the particles.
 struct Wall {
@@ -72,6 +80,9 @@ struct Wall {
   // Results of the last force evaluation: force on the wall, torque on the wall about point_m.
   Vec3 force_N = Vec3::Zero();
   Vec3 torque_Nm = Vec3::Zero();
+  // Mesh walls only (WallShape::Mesh): body-frame triangles and the accumulated rotation body -> world.
+  std::vector<Triangle> mesh_triangles_m;
+  Eigen::Quaterniond mesh_orientation = Eigen::Quaterniond::Identity();
   double load_N() const { return -force_N.dot(normal); }
 };
 
@@ -197,6 +208,7 @@ public:
 
 private:
   void update_images_();
+  void mesh_drift_(std::size_t wall);
   void wrap_(std::vector<std::int8_t>& sector_turns);
   void check_domain_() const;
   void resort_(const std::vector<std::int64_t>& cell_of);
@@ -207,6 +219,7 @@ private:
   std::vector<std::int32_t> id_to_index_;
   std::vector<Vec3> position_at_build_m_;
   std::vector<Vec3> wall_point_at_build_m_;
+  std::vector<Eigen::Quaterniond> wall_orientation_at_build_;  ///< mesh walls' rotation at the last build
   double max_displacement2_m2_ = std::numeric_limits<double>::infinity();
   // scratch for rebuilds (kept to avoid re-allocation)
   struct HistoryRecord {
