@@ -15,6 +15,7 @@ int cmd_diagnose(int, char**);
 int cmd_analyse(int, char**);
 int cmd_synth_rst(int, char**);
 int cmd_contact(int, char**);
+int cmd_vtk(int, char**);
 int cmd_replay(int, char**);
 int cmd_bed(int, char**);
 int cmd_sweep(int, char**);
@@ -30,6 +31,7 @@ const std::vector<Command>& commands() {
       {"calibrate", "fit model parameters (GP surrogate, thesis grid, least squares)", cmd_calibrate},
       {"diagnose", "rank candidate missing physical effects from the misfit", cmd_diagnose},
       {"contact", "drive one contact through an overlap path", cmd_contact},
+      {"vtk", "DEM checkpoints -> VTK series for ParaView", cmd_vtk},
       {"replay", "DEM replay of ring shear tests (exports or plans) -> curves, summary.json", cmd_replay},
       {"bed", "time-consolidated DEM bed (after-consolidation relations) as a checkpoint", cmd_bed},
       {"sweep", "run many replays (local pool or MPI), resumable", cmd_sweep},

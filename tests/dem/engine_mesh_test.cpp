@@ -143,12 +143,14 @@ TEST(EngineMesh, RotatingBarPushesSphereWithBalancedTorque) {
   sim.use_law(m, test::wall_like(m, 0.5, 0.3), ContactOptions{});
   sim.record_every_n_steps = 1;
   const double lz0 = s.angular_momentum_kg_m2_s(Vec3::Zero()).z();
-  double impulse = 0.0, max_torque_err = 0.0, max_torque = 0.0;
+  // Velocity Verlet kicks with the torques of both ends of a step: the impulse is their trapezoid sum.
+  double impulse = 0.0, max_torque_err = 0.0, max_torque = 0.0, previous_torque = s.walls[0].torque_Nm.z();
   const int steps = 12000;
   for (int k = 0; k < steps; ++k) {
     sim.run(1);
     const Wall& w = s.walls[0];
-    impulse -= w.torque_Nm.z() * s.settings.dt_s;
+    impulse -= 0.5 * (previous_torque + w.torque_Nm.z()) * s.settings.dt_s;
+    previous_torque = w.torque_Nm.z();
     Vec3 expected = Vec3::Zero();
     for (std::size_t c = 0; c < s.wall_contacts.size(); ++c) {
       if (!s.wall_contacts.touching[c]) continue;
@@ -164,10 +166,9 @@ TEST(EngineMesh, RotatingBarPushesSphereWithBalancedTorque) {
   }
   const double lz1 = s.angular_momentum_kg_m2_s(Vec3::Zero()).z();
   EXPECT_GT(max_torque, 0.0) << "the bar reached the sphere (rotation-triggered rebuild)";
-  EXPECT_LT(s.walls[0].torque_Nm.z() * 0.0, 1.0);
   EXPECT_LT(max_torque_err, 1e-12 * max_torque);
   EXPECT_GT(lz1 - lz0, 0.0) << "pushed along with the rotation";
-  EXPECT_NEAR(lz1 - lz0, impulse, 1e-6 * std::abs(impulse));
+  EXPECT_NEAR(lz1 - lz0, impulse, 1e-9 * std::abs(impulse));
   // The mesh really turned: orientation angle = omega t.
   EXPECT_NEAR(Eigen::AngleAxisd(s.walls[0].mesh_orientation).angle(), omega * steps * s.settings.dt_s, 1e-9);
   EXPECT_GT(s.rebuild_count, 3);
@@ -219,10 +220,10 @@ std::unique_ptr<Simulation> make_bar_bed() {
   s.set_sector_periodicity(Vec3::Zero(), 0.0, std::numbers::pi / 2);
   InsertionRegion region;
   region.annulus = true;
-  region.r_inner_m = 0.012;
-  region.r_outer_m = 0.028;
-  region.sector_start_rad = 0.0;
-  region.sector_angle_rad = std::numbers::pi / 2;
+  region.inner_radius_m = 0.012;
+  region.outer_radius_m = 0.028;
+  region.start_rad = 0.0;
+  region.angle_rad = std::numbers::pi / 2;
   region.lo = Vec3(0, 0, 3e-3);
   region.hi = Vec3(0, 0, 0.012);
   PortableRng rng(5);
