@@ -14,6 +14,7 @@
 #include "rstdem/common/ini.hpp"
 #include "rstdem/dem/scenarios/scenario_config.hpp"
 #include "rstdem/rst_analysis/io.hpp"
+#include "rstdem/pipeline/frames.hpp"
 #include "rstdem/viz/vtk_series.hpp"
 
 namespace rstdem::pipeline {
@@ -119,18 +120,6 @@ struct Progress {
   }
 };
 
-viz::ParticleFrame frame_of(const ShearCell& cell, const std::string& stage) {
-  viz::ParticleFrame f;
-  const auto& p = cell.sim.system.particles;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    f.ids.push_back(p.id[i]);
-    f.positions.push_back({p.position_m[i].x(), p.position_m[i].y(), p.position_m[i].z()});
-    f.radii.push_back(p.radius_m[i]);
-    f.velocities.push_back({p.velocity_m_s[i].x(), p.velocity_m_s[i].y(), p.velocity_m_s[i].z()});
-  }
-  f.stage = stage;
-  return f;
-}
 }  // namespace
 
 ReplayPlan read_plan(const fs::path& path) {
@@ -224,8 +213,6 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
   for (const auto& c : plan.conditions)
     if (++seen_ids[c.test_id] > 1) throw std::invalid_argument("replay: duplicate test id " + c.test_id);
 
-  std::unique_ptr<viz::VtkSeriesWriter> vtk;
-  if (opt.vtk_every_samples > 0) vtk = std::make_unique<viz::VtkSeriesWriter>(opt.out_dir / "vtk", "replay");
 
   for (const ReplayCondition& c : plan.conditions) {
     // Per-condition model: with "after", a consolidation time t > 0 replaces mu and the surface energy by the
@@ -238,16 +225,33 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
     const fs::path presheared = work / (gkey + "_presheared.h5");
     Progress progress{opt.progress, c.test_id};
     std::size_t sample_counter = 0;
-    auto run_with_hooks = [&](ShearCell& cell, const std::vector<dem::scenarios::Stage>& program, const fs::path& ckpt) {
+    // One ParaView series per simulated run (the preshear of a group, each branch), so simulated time increases
+    // within a series; the displacement field is measured from the start of the current stage (shear bands).
+    auto run_with_hooks = [&](ShearCell& cell, const std::vector<dem::scenarios::Stage>& program, const fs::path& ckpt,
+                              const std::string& series) {
       dem::scenarios::RunHooks hooks;
+      std::unique_ptr<viz::VtkSeriesWriter> vtk;
+      if (opt.vtk_every_samples > 0) {
+        vtk = std::make_unique<viz::VtkSeriesWriter>(opt.out_dir / "vtk", series);
+        // Contacts, stress and plastic overlap in the frames need the per-contact record of the sampled step;
+        // recording only writes outputs, the trajectory is the same as without VTK.
+        cell.sim.record_every_n_steps = 1;
+      }
+      std::string stage_of_reference;
+      StageReference reference;
       hooks.progress = [&](const std::string& s, double t, double f) { progress(s, t, f); };
       hooks.checkpoint = [&] { cell.save(ckpt); };
       hooks.checkpoint_every_wall_s = base.output.checkpoint_every_wall_s;
       hooks.interrupt = opt.interrupt;
       if (vtk)
         hooks.on_sample = [&](const std::string& s) {
-          if (++sample_counter % static_cast<std::size_t>(opt.vtk_every_samples) == 0)
-            vtk->write(cell.sim.system.time_s, frame_of(cell, c.test_id + ":" + s));
+          if (s != stage_of_reference) stage_of_reference = s, reference = stage_reference(cell.sim.system);
+          if (++sample_counter % static_cast<std::size_t>(opt.vtk_every_samples) != 0) return;
+          viz::ParticleFrame particles = particle_frame(cell.sim, &reference);
+          particles.stage = c.test_id + ":" + s;
+          const viz::ContactFrame contacts = contact_frame(cell.sim.system);
+          const viz::WallFrame walls = wall_frame(cell.sim.system);
+          vtk->write(cell.sim.system.time_s, particles, &contacts, &walls);
         };
       cell.run(program, hooks);
     };
@@ -257,7 +261,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
       if (fs::exists(in_progress)) cell.load(in_progress);
       else cell.build();
       progress.label = gkey + " preshear, " + std::to_string(cell.bed_particle_count()) + " particles";
-      run_with_hooks(cell, ShearCell::preshear_program(c.sigma_pre_Pa), in_progress);
+      run_with_hooks(cell, ShearCell::preshear_program(c.sigma_pre_Pa), in_progress, gkey + "_preshear");
       cell.save(presheared);
       fs::remove(in_progress);
     }
@@ -274,7 +278,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
                                                         storage ? 3600.0 * c.consolidation_time_h : 0.0);
     progress.label = c.test_id;
     if (cell.state.stage_index < static_cast<int>(program.size())) {
-      run_with_hooks(cell, program, branch);
+      run_with_hooks(cell, program, branch, c.test_id);
       cell.save(branch);
     }
 
