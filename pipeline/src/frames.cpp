@@ -37,6 +37,31 @@ void tangent_basis(const dem::Vec3& n, dem::Vec3& t1, dem::Vec3& t2) {
   t2 = n.cross(t1);
 }
 
+// Displacement from `from` to `to` undoing periodic wrapping (minimum image): a particle that left through one
+// periodic face and came back through the other has moved a little, not a box length. Valid while the true
+// displacement within a stage is below half the period (box) or half the sector angle.
+dem::Vec3 unwrapped_displacement(const dem::Periodicity& per, const dem::Vec3& from, const dem::Vec3& to) {
+  dem::Vec3 d = to - from;
+  for (int a = 0; a < 3; ++a)
+    if (per.periodic[static_cast<std::size_t>(a)]) {
+      const double period = per.hi[a] - per.lo[a];
+      if (period > 0) d[a] -= period * std::round(d[a] / period);
+    }
+  if (per.sector && per.sector_angle_rad > 0) {
+    // Rotate the reference about the z axis by whole sector angles and keep the closest image.
+    const dem::Vec3 r0 = from - per.axis_point_m;
+    dem::Vec3 best = d;
+    for (int k = -1; k <= 1; k += 2) {
+      const double a = k * per.sector_angle_rad;
+      const dem::Vec3 img(std::cos(a) * r0.x() - std::sin(a) * r0.y(), std::sin(a) * r0.x() + std::cos(a) * r0.y(), r0.z());
+      const dem::Vec3 dk = to - (per.axis_point_m + img);
+      if (dk.squaredNorm() < best.squaredNorm()) best = dk;
+    }
+    d = best;
+  }
+  return d;
+}
+
 }  // namespace
 
 StageReference stage_reference(const dem::System& s) {
@@ -97,7 +122,8 @@ viz::ParticleFrame particle_frame(const dem::Simulation& sim, const StageReferen
     f.displacement.reserve(n);
     for (std::size_t i = 0; i < n; ++i) {
       const auto it = reference->find(p.id[i]);
-      f.displacement.push_back(it == reference->end() ? viz::Vec3{0, 0, 0} : v3(p.position_m[i] - it->second));
+      f.displacement.push_back(it == reference->end() ? viz::Vec3{0, 0, 0}
+                                                      : v3(unwrapped_displacement(s.periodicity, it->second, p.position_m[i])));
     }
   }
   return f;

@@ -1,6 +1,7 @@
 // `rstdem vtk`: DEM checkpoints -> ParaView series, read back with VTK (viz::read_particle_frame).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -110,4 +111,31 @@ TEST(VtkCli, WithoutConfigWritesParticlesAndWallsOnly) {
   // A missing checkpoint is an error naming the file.
   EXPECT_NE(run((dir / "missing.h5").string() + " --out " + (dir / "vtk2").string(), dir / "log2.txt"), 0);
   EXPECT_NE(slurp(dir / "log2.txt").find("missing.h5"), std::string::npos) << slurp(dir / "log2.txt");
+}
+
+TEST(ParticleFrame, DisplacementUndoesPeriodicWrapping) {
+  rstdem::dem::Simulation sim;
+  auto& s = sim.system;
+  s.materials = {{1000.0, false}};
+  const double L = 0.01;
+  s.set_box_periodicity({true, false, false}, Vec3(0, 0, 0), Vec3(L, 0, 0));
+  s.add_particle(Vec3(L - 1e-4, 0.005, 0.005), 1e-3, 0);
+  const auto ref = rstdem::pipeline::stage_reference(s);
+  s.particles.position_m[0] = Vec3(1e-4, 0.005, 0.006);  // left through x = L, re-entered at x = 0
+  const auto f = rstdem::pipeline::particle_frame(sim, &ref);
+  ASSERT_EQ(f.displacement.size(), 1u);
+  EXPECT_NEAR(f.displacement[0][0], 2e-4, 1e-12);
+  EXPECT_NEAR(f.displacement[0][2], 1e-3, 1e-12);
+
+  // Sector periodicity about z: crossing the face at 90 deg maps the particle back by one sector angle.
+  rstdem::dem::Simulation sec;
+  sec.system.materials = {{1000.0, false}};
+  sec.system.set_sector_periodicity(Vec3::Zero(), 0.0, M_PI / 2);
+  const double r = 0.05, eps = 1e-3;
+  sec.system.add_particle(Vec3(r * std::cos(M_PI / 2 - eps), r * std::sin(M_PI / 2 - eps), 0.01), 1e-3, 0);
+  const auto ref2 = rstdem::pipeline::stage_reference(sec.system);
+  sec.system.particles.position_m[0] = Vec3(r * std::cos(eps), r * std::sin(eps), 0.01);  // wrapped image of +2 eps
+  const auto f2 = rstdem::pipeline::particle_frame(sec, &ref2);
+  const double moved = std::sqrt(f2.displacement[0][0] * f2.displacement[0][0] + f2.displacement[0][1] * f2.displacement[0][1]);
+  EXPECT_NEAR(moved, 2 * r * std::sin(eps), 1e-9);  // chord of the 2 eps rotation, not the 90 deg jump
 }
