@@ -1,11 +1,11 @@
 #!/bin/bash
 # Runs LIGGGHTS (run-peers.sh liggghts 1) and `rstdem bench shear-box` alternately, REPS times each, on the same
 # shear-box case, and prints the medians per phase and the ratio rstdem / LIGGGHTS (particle-steps per second,
-# wall clock, one thread each). Usage: bench/compare-peers.sh [REPS=3] [RSTDEM=build-engine/pipeline/rstdem]
+# wall clock, one thread each). Usage: bench/compare-peers.sh [REPS=3] [RSTDEM=build/pipeline/rstdem]
 set -euo pipefail
 reps=${1:-3}
 here=$(cd "$(dirname "$0")" && pwd)
-rstdem=${2:-$here/../build-engine/pipeline/rstdem}
+rstdem=${2:-$here/../build/pipeline/rstdem}
 peers=${PEERS_DIR:-/work/shared/peers}
 log=$(mktemp)
 for r in $(seq "$reps"); do
