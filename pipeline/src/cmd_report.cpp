@@ -1,5 +1,6 @@
 // rstdem report --in DIR [--out DIR/report.html]: one self-contained HTML page (figures embedded as base64 PNG)
 // with whatever the folder's results allow, and a note for every section that has no data yet.
+#include "rstdem/common/text.hpp"
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -22,19 +23,7 @@ namespace rstdem::pipeline {
 
 namespace {
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
+std::string esc(const std::string& s) { return markup_escape(s); }
 
 std::string base64(const std::string& in) {
   static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

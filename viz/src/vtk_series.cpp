@@ -1,4 +1,5 @@
 // VTK XML frames (.vtp) and .pvd collections for ParaView.
+#include "rstdem/common/text.hpp"
 #include "rstdem/viz/vtk_series.hpp"
 
 #include <vtkCellArray.h>
@@ -79,19 +80,7 @@ void add_field_data(vtkPolyData* pd, double time_s, const std::string& stage) {
   }
 }
 
-std::string xml_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
+std::string xml_escape(const std::string& s) { return markup_escape(s); }
 
 }  // namespace
 
