@@ -1,5 +1,6 @@
 #include "rstdem/dem/config.hpp"
 
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -54,7 +55,16 @@ po::options_description dem_options() {
       ("contact.rolling_model", po::value<std::string>()->default_value("none"), "rolling resistance: none | type_c")
       ("contact.friction_reference", po::value<std::string>()->default_value("total_normal"),
        "Coulomb limit: total_normal (mu |F_n|) | elastic_adhesive (mu |F_n - f0 + k_adh delta^chi|)")
-      ("contact.radius_m", po::value<double>()->default_value(0.0), "sphere radius for `rstdem contact` (model scale)");
+      ("contact.radius_m", po::value<double>()->default_value(0.0), "sphere radius for `rstdem contact` (model scale)")
+      ("contact.liquid_bridge.surface_tension_N_m", po::value<double>()->default_value(m.liquid_bridge.surface_tension_N_m),
+       "liquid bridges: surface tension gamma (real scale, x s when coarse grained), >= 0; 0 = no bridges")
+      ("contact.liquid_bridge.contact_angle_deg", po::value<double>()->default_value(0.0), "liquid bridges: contact angle theta, [0, 90)")
+      ("contact.liquid_bridge.moisture_wt_pct", po::value<double>()->default_value(m.liquid_bridge.moisture_wt_pct),
+       "liquid bridges: liquid mass per dry particle mass in %, >= 0; 0 = no bridges")
+      ("contact.liquid_bridge.liquid_density_kg_m3", po::value<double>()->default_value(m.liquid_bridge.liquid_density_kg_m3),
+       "liquid bridges: liquid density, > 0")
+      ("contact.liquid_bridge.bridges_per_particle", po::value<double>()->default_value(m.liquid_bridge.bridges_per_particle),
+       "liquid bridges: a bridge holds (V_liq,i + V_liq,j) / bridges_per_particle, > 0");
   po::options_description simulation("[simulation] time step and body force");
   simulation.add_options()
       ("simulation.time_step_s", po::value<double>()->default_value(sim.time_step_s), "0 = automatic (rayleigh_fraction x Rayleigh time)")
@@ -140,6 +150,14 @@ DemConfig read_dem_config(const ini::Config& cfg) {
   else if (reference == "elastic_adhesive") o.friction_reference = FrictionReference::elastic_adhesive;
   else cfg.fail("contact.friction_reference", "'" + reference + "' is not one of: total_normal, elastic_adhesive");
   o.radius_m = checked(cfg, "contact.radius_m", non_negative, "radius must be >= 0 (0 = not given)");
+  // Liquid bridges: keys in [contact], stored with the powder (Material::liquid_bridge) so coarse_grain() scales them.
+  LiquidBridgeMaterial& lb = m.liquid_bridge;
+  lb.surface_tension_N_m = checked(cfg, "contact.liquid_bridge.surface_tension_N_m", non_negative, "must be >= 0 (0 = no bridges)");
+  lb.contact_angle_rad = checked(cfg, "contact.liquid_bridge.contact_angle_deg", [](double v) { return v >= 0 && v < 90; },
+                                 "contact angle must be in [0, 90) degrees (a wetting liquid)") * M_PI / 180.0;
+  lb.moisture_wt_pct = checked(cfg, "contact.liquid_bridge.moisture_wt_pct", non_negative, "must be >= 0 (0 = no bridges)");
+  lb.liquid_density_kg_m3 = checked(cfg, "contact.liquid_bridge.liquid_density_kg_m3", positive, "must be > 0");
+  lb.bridges_per_particle = checked(cfg, "contact.liquid_bridge.bridges_per_particle", positive, "must be > 0");
 
   SimulationOptions& sim = c.simulation;
   sim.time_step_s = checked(cfg, "simulation.time_step_s", non_negative, "must be >= 0 (0 = automatic)");

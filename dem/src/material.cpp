@@ -33,6 +33,14 @@ PairMaterial particle_pair(const Material& m, const ContactOptions& c) {
   p.pull_off_force_N = m.pull_off_force_N;
   p.tangential_stiffness_multiplier = m.tangential_stiffness_multiplier;
   p.friction_reference = c.friction_reference;
+  const LiquidBridgeMaterial& lb = m.liquid_bridge;
+  if (lb.active()) {
+    // V_liq,i = (w/100) rho_s (4/3 pi R_i^3) / rho_l per particle; a bridge gets (V_liq,i + V_liq,j) / bridges.
+    p.liquid_surface_tension_N_m = lb.surface_tension_N_m;
+    p.liquid_contact_angle_rad = lb.contact_angle_rad;
+    p.liquid_bridge_volume_coefficient = lb.moisture_wt_pct / 100.0 * m.density_kg_m3 / lb.liquid_density_kg_m3 *
+                                         (4.0 / 3.0 * M_PI) / lb.bridges_per_particle;
+  }
   return p;
 }
 
@@ -52,6 +60,7 @@ PairMaterial particle_wall_pair(const Material& m, const WallMaterial& w, const 
   p.pull_off_force_N = 0.0;
   p.tangential_stiffness_multiplier = 1.0;
   p.friction_reference = FrictionReference::total_normal;
+  // No liquid bridges to walls (liquid_* stay 0): the wall contact is Hertz-Mindlin without adhesion.
   return p;
 }
 
@@ -63,6 +72,9 @@ CoarseGrained coarse_grain(const Material& real, const ParticleSizes& real_sizes
   // (friction, restitution, lambda_p, n, chi) and the moduli stay: Hertz forces then scale as s^2 at equal strain.
   cg.material.surface_energy_J_m2 = real.surface_energy_J_m2 * s;
   cg.material.pull_off_force_N = real.pull_off_force_N * s * s;
+  // Liquid bridges: F_cap = 2 pi R gamma cos(theta) with R ~ s  =>  gamma ~ s gives F_cap ~ s^2 (bulk cohesive
+  // stress kept). Bridge volumes come from the (scaled) radii, V ~ s^3, so gaps and rupture distances ~ s.
+  cg.material.liquid_bridge.surface_tension_N_m = real.liquid_bridge.surface_tension_N_m * s;
   cg.sizes.mean_diameter_m = real_sizes.mean_diameter_m * s;
   cg.sizes.std_diameter_m = real_sizes.std_diameter_m * s;
   cg.sizes.min_diameter_m = real_sizes.min_diameter_m * s;

@@ -31,21 +31,41 @@ Eigen::VectorXd measured_means(const std::vector<MeasuredPoint>& pts) {
 Eigen::VectorXd standard_errors(const std::vector<MeasuredPoint>& pts) {
   const StdFloor floor = default_floor("tau_sh_Pa");
   Eigen::VectorXd s(pts.size());
-  for (std::size_t i = 0; i < pts.size(); ++i)
-    s[i] = normalising_std(pts[i].mean_Pa, pts[i].std_Pa, floor) / std::sqrt(double(std::max(pts[i].n, 1)));
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double se_mean = normalising_std(pts[i].mean_Pa, pts[i].std_Pa, floor) / std::sqrt(double(std::max(pts[i].n, 1)));
+    s[i] = std::hypot(se_mean, pts[i].model_std_Pa);
+  }
   return s;
 }
 
 std::vector<MeasuredPoint> with_pooled_std(std::vector<MeasuredPoint> pts) {
-  double ss = 0, dof = 0;
+  // Two pooling hypotheses for the replicate scatter: the same std at every point (absolute) or the same
+  // coefficient of variation (relative, std proportional to the mean: typical of RST replicates, whose
+  // scatter comes from sample preparation). Each pooled value is the ML estimate; the hypothesis with the higher
+  // likelihood of the observed sample variances wins, s_i^2 ~ sigma_i^2 chi2(n_i - 1)/(n_i - 1):
+  //   log L = -sum (n_i - 1)/2 [ln sigma_i^2 + s_i^2 / sigma_i^2]  (+ terms equal for both).
+  double ss = 0, ss_rel = 0, dof = 0;
   for (const auto& p : pts)
     if (p.std_Pa && p.n > 1) {
       ss += (p.n - 1) * *p.std_Pa * *p.std_Pa;
+      const double m = std::max(std::abs(p.mean_Pa), 1e-12);
+      ss_rel += (p.n - 1) * (*p.std_Pa / m) * (*p.std_Pa / m);
       dof += p.n - 1;
     }
   if (dof == 0) return pts;
-  const double pooled = std::sqrt(ss / dof);
-  for (auto& p : pts) p.std_Pa = pooled;
+  const double pooled = std::sqrt(ss / dof), cv = std::sqrt(ss_rel / dof);
+  double ll_abs = 0, ll_rel = 0;
+  for (const auto& p : pts)
+    if (p.std_Pa && p.n > 1) {
+      const double s2 = *p.std_Pa * *p.std_Pa, k = 0.5 * (p.n - 1);
+      const double va = pooled * pooled, vr = cv * cv * p.mean_Pa * p.mean_Pa;
+      if (va > 0) ll_abs -= k * (std::log(va) + s2 / va);
+      if (vr > 0) ll_rel -= k * (std::log(vr) + s2 / vr);
+    }
+  // relative only on clear evidence (log-likelihood ratio > 3, "strong" on the Kass & Raftery scale): with n = 3
+  // replicates a few points decide, and the absolute std is the long-standing default
+  const bool relative = cv > 0 && ll_rel > ll_abs + 3.0;
+  for (auto& p : pts) p.std_Pa = relative ? cv * std::abs(p.mean_Pa) : pooled;
   return pts;
 }
 
@@ -82,9 +102,8 @@ std::vector<MeasuredPoint> synthesize_measurements(ModelEvaluator& ev, const Par
 }
 
 // ---------------------------------------------------------------- least squares
-namespace {
-constexpr double kFdStep = 1e-4;  // of the unit box: far above round-off of closed forms, far below curvature scales
-}  // namespace
+// Forward-difference step in the unit box: ModelEvaluator::jacobian_step() (1e-4 for closed forms: far above
+// round-off, far below curvature scales; a secant over a large step for the chaotic DEM replay).
 
 Eigen::MatrixXd weighted_jacobian(ModelEvaluator& ev, const std::vector<TestCondition>& cond, const Eigen::VectorXd& se,
                                   const ParameterSpace& space, const ParameterSet& at, const std::vector<double>* m0_in) {
@@ -93,7 +112,8 @@ Eigen::MatrixXd weighted_jacobian(ModelEvaluator& ev, const std::vector<TestCond
   Eigen::MatrixXd J(cond.size(), space.size());
   for (std::size_t j = 0; j < space.size(); ++j) {
     std::vector<double> u = u0;
-    const double h = u0[j] + kFdStep <= 1.0 ? kFdStep : -kFdStep;
+    const double step = ev.jacobian_step();
+    const double h = u0[j] + step <= 1.0 ? step : -step;
     u[j] += h;
     const auto m1 = ev.evaluate(space.from_unit(u, at), cond);
     const double dtheta = space.from_unit(j, u[j]) - space.from_unit(j, u0[j]);
@@ -118,7 +138,8 @@ LeastSquaresResult fit_least_squares(ModelEvaluator& ev, const std::vector<Measu
     Eigen::MatrixXd J(cond.size(), p);
     for (std::size_t j = 0; j < p; ++j) {
       std::vector<double> v = u;
-      const double h = u[j] + kFdStep <= 1.0 ? kFdStep : -kFdStep;
+      const double step = ev.jacobian_step();
+      const double h = u[j] + step <= 1.0 ? step : -step;
       v[j] += h;
       J.col(j) = (resid(v, nullptr) - e0) / h;
     }

@@ -1,6 +1,6 @@
 // rstdem calibrate / rstdem diagnose: calibration and model-discrepancy diagnosis against `rstdem analyse` output.
-// Until the DEM replay evaluator exists, the model is the analytic stand-in: --model analytic:FILE (clearly
-// labelled in every output).
+// The model is the DEM replay (--model dem:CONFIG) or the analytic stand-in (--model analytic:FILE), labelled in
+// every output (model_spec.hpp).
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -13,6 +13,8 @@
 #include <boost/program_options.hpp>
 #include <nlohmann/json.hpp>
 
+#include "model_spec.hpp"
+#include "rstdem/common/ini.hpp"
 #include "rstdem/pipeline/calibrate.hpp"
 #include "rstdem/pipeline/diagnose.hpp"
 
@@ -22,39 +24,8 @@ namespace {
 namespace po = boost::program_options;
 using nlohmann::json;
 
-struct ModelSpec {
-  std::unique_ptr<ModelEvaluator> ev;
-  ParameterSet params;
-  ParameterSpace free;
-  std::string label;
-};
-
-// analytic:FILE, FILE = {"parameters": {key: value}, "free": [{"name", "unit", "lower", "upper", "log_scale"}]}
-ModelSpec load_model(const std::string& spec) {
-  const std::string prefix = "analytic:";
-  if (spec.rfind(prefix, 0) != 0)
-    throw std::runtime_error("--model: only 'analytic:FILE' (the analytic stand-in) is available until the DEM replay evaluator lands");
-  ModelSpec m;
-  m.ev = std::make_unique<AnalyticCellEvaluator>();
-  m.label = "analytic stand-in (" + m.ev->description() + ")";
-  const std::string file = spec.substr(prefix.size());
-  json j = json::object();
-  if (!file.empty()) {
-    std::ifstream in(file);
-    if (!in) throw std::runtime_error("cannot open model file " + file);
-    in >> j;
-  }
-  if (j.contains("parameters"))
-    for (const auto& [k, v] : j["parameters"].items()) m.params[k] = v.get<double>();
-  if (j.contains("free")) {
-    for (const auto& f : j["free"])
-      m.free.push_back({f.at("name").get<std::string>(), f.value("unit", "-"), f.at("lower").get<double>(),
-                        f.at("upper").get<double>(), f.value("log_scale", false)});
-  } else {
-    m.free = ParameterSpace({{AnalyticCellEvaluator::kMu, "-", 0.1, 1.0, false}, {AnalyticCellEvaluator::kGamma, "J/m2", 2.0, 10.0, false}});
-  }
-  return m;
-}
+using cli::ModelSpec;
+using cli::load_model;
 
 void write_json(const std::filesystem::path& p, const json& j) {
   std::filesystem::create_directories(p.parent_path());
@@ -75,27 +46,75 @@ std::vector<double> split_doubles(const std::string& s) {
 int cmd_calibrate(int argc, char** argv) {
   std::string measured, model, out, method = "gp", kpi = "1600,3200", xlev = "0.1,0.2,0.4,0.6,0.8,1.0", ylev = "2,4,6,8,10";
   bool per_time = false;
+  cli::ModelArgs margs;
+  std::vector<std::string> with;
   po::options_description opts("rstdem calibrate: fit model parameters to measured shear points\noptions");
-  opts.add_options()("help,h", "this help")("measured", po::value(&measured)->required(), "DIR of `rstdem analyse` (summary.json)")(
-      "model", po::value(&model)->required(), "analytic:FILE (analytic stand-in; FILE: parameters and free parameters, JSON)")(
-      "out", po::value(&out)->required(), "output DIR (calibration.json; grid: contour.json)")(
+  opts.add_options()("help,h", "this help")("measured", po::value(&measured), "DIR of `rstdem analyse` (summary.json)")(
+      "with", po::value(&with)->composing(), "EFFECT (repeatable): refit with the effect's parameter free and report the "
+                                            "error before and after (registry names: rstdem diagnose --help)")(
+      "out", po::value(&out), "output DIR (calibration.json; grid: contour.json)")(
       "method", po::value(&method), "gp (GP surrogate + expected improvement, default) | grid (Kalpoe 2024) | lm (direct least squares)")(
       "per-time", po::bool_switch(&per_time), "gp/lm: one parameter set per consolidation time (as the thesis)")(
       "kpi-sigma-sh", po::value(&kpi), "grid: the two shear normal stresses whose iso-lines are intersected [Pa]")(
       "x-levels", po::value(&xlev), "grid: levels of the first free parameter")("y-levels", po::value(&ylev), "grid: levels of the second free parameter");
+  cli::add_model_options(opts, margs);
   po::variables_map vm;
-  po::store(po::parse_command_line(argc, argv, opts), vm);
+  const auto overrides = ini::parse_tool_command_line(argc, argv, opts, vm);
   if (vm.count("help")) {
     std::cout << opts << "\nSee docs/calibration.md.\n";
     return 0;
   }
-  po::notify(vm);
-  auto m = load_model(model);
+  if (measured.empty() || out.empty() || margs.model.empty()) throw std::invalid_argument("need --measured, --model and --out (see --help)");
+  auto m = load_model(margs, overrides, out);
   const auto summary = read_summary(measured);
-  const auto pts = with_pooled_std(summary.shear_points);
+  auto pts = with_pooled_std(summary.shear_points);
   std::cout << "model: " << m.label << "\n";
   json result;
+  const double scatter = cli::apply_model_scatter(m, pts);
+  GpCalibrationOptions gpo;
+  gpo.max_evaluations = m.gp_budget;
+  if (!with.empty()) {
+    if (method == "grid") throw std::runtime_error("--with: use --method gp or lm");
+    // before: the current model's free parameters; after: the effects' amplitudes freed as well (their further
+    // parameters at the registry's on-values), from the same starting model
+    auto fit = [&](const ParameterSpace& space, const ParameterSet& start) {
+      return method == "lm" ? calibrate_least_squares(*m.ev, pts, space, start) : calibrate_gp(*m.ev, pts, space, start, gpo);
+    };
+    const auto before = fit(m.free, m.params);
+    ParameterSpace ext = m.free;
+    ParameterSet start = m.params;
+    for (const auto& name : with) {
+      if (!m.registry.contains(name))
+        throw std::invalid_argument("--with " + name + ": not a registered effect of this model (registered: " + [&] {
+          std::string s;
+          for (const auto& n : m.registry.names()) s += (s.empty() ? "" : ", ") + n;
+          return s;
+        }() + ")");
+      const Effect& e = m.registry.at(name);
+      for (const auto& ep : e.parameters) start[ep.key] = ep.on_value;
+      const auto& ep = e.parameters.front();
+      ext.push_back({ep.key, ep.unit, std::min(ep.lower, ep.off_value), std::max(ep.upper, ep.off_value), ep.log_scale});
+    }
+    const auto after = fit(ext, start);
+    result = to_json(after);
+    result["effects"] = with;
+    result["nrmse_before"] = before.nrmse_after;
+    result["nrmse_after"] = after.nrmse_after;
+    result["n_dem_runs"] = m.ev->n_runs();
+    result["before"] = to_json(before);
+    result["evaluator"] = m.label;
+    result["model_scatter_rel"] = scatter;
+    std::cout << "effects: ";
+    for (const auto& w : with) std::cout << w << " ";
+    std::cout << "\n";
+    for (const auto& p : after.parameters) std::cout << p.name << " = " << p.value << " +- " << p.std.value_or(0) << " " << p.unit << "\n";
+    std::cout << "nrmse without -> with: " << before.nrmse_after << " -> " << after.nrmse_after << "\n";
+    std::cout << "DEM-equivalent runs: " << m.ev->n_runs() << "\n";
+    write_json(std::filesystem::path(out) / "calibration.json", result);
+    return 0;
+  }
   result["evaluator"] = m.label;
+  result["model_scatter_rel"] = scatter;
   if (method == "grid") {
     if (m.free.size() != 2) throw std::runtime_error("grid method needs exactly two free parameters");
     const auto ks = split_doubles(kpi);
@@ -162,7 +181,7 @@ int cmd_calibrate(int argc, char** argv) {
     for (std::size_t j = 0; j < 2; ++j) result["parameters"].push_back({{"name", m.free[j].name}, {"unit", m.free[j].unit}});
   } else {
     auto run = [&](const std::vector<MeasuredPoint>& sub) {
-      return method == "lm" ? calibrate_least_squares(*m.ev, sub, m.free, m.params) : calibrate_gp(*m.ev, sub, m.free, m.params);
+      return method == "lm" ? calibrate_least_squares(*m.ev, sub, m.free, m.params) : calibrate_gp(*m.ev, sub, m.free, m.params, gpo);
     };
     if (method != "gp" && method != "lm") throw std::runtime_error("--method: gp | grid | lm");
     if (per_time) {
@@ -184,6 +203,7 @@ int cmd_calibrate(int argc, char** argv) {
       const json e = result["evaluator"];
       result = to_json(r);
       result["evaluator"] = e;
+      result["model_scatter_rel"] = scatter;
       for (const auto& p : r.parameters) std::cout << p.name << " = " << p.value << " +- " << p.std.value_or(0) << " " << p.unit << "\n";
       std::cout << "nrmse " << r.nrmse_before << " -> " << r.nrmse_after << ", collinearity index " << r.collinearity_index << "\n";
     }
@@ -194,30 +214,39 @@ int cmd_calibrate(int argc, char** argv) {
 }
 
 int cmd_diagnose(int argc, char** argv) {
-  std::string measured, model, out, calibrator = "lm";
+  std::string measured, out, calibrator;
+  cli::ModelArgs margs;
   po::options_description opts("rstdem diagnose: which physical effect does the misfit point to?\noptions");
-  opts.add_options()("help,h", "this help")("measured", po::value(&measured)->required(), "DIR of `rstdem analyse` (summary.json)")(
-      "model", po::value(&model)->required(), "analytic:FILE (analytic stand-in; FILE: parameters and free parameters, JSON)")(
-      "out", po::value(&out)->required(), "output DIR (diagnosis.json)")(
-      "calibrator", po::value(&calibrator), "lm (least squares through the evaluator, default) | gp (GP surrogate: far fewer runs)");
+  opts.add_options()("help,h", "this help")("measured", po::value(&measured), "DIR of `rstdem analyse` (summary.json)")(
+      "out", po::value(&out), "output DIR (diagnosis.json)")(
+      "calibrator", po::value(&calibrator), "lm (least squares through the evaluator; analytic default) | gp (GP surrogate: "
+                                            "far fewer runs; DEM default)");
+  cli::add_model_options(opts, margs);
   po::variables_map vm;
-  po::store(po::parse_command_line(argc, argv, opts), vm);
+  const auto overrides = ini::parse_tool_command_line(argc, argv, opts, vm);
   if (vm.count("help")) {
-    std::cout << opts << "\nSee docs/calibration.md.\n";
+    std::cout << opts << "\nRegistered effects:";
+    for (const auto& e : EffectRegistry::builtin().effects()) std::cout << "\n  " << e.name << ": " << e.signature;
+    std::cout << "\nSee docs/calibration.md.\n";
     return 0;
   }
-  po::notify(vm);
-  auto m = load_model(model);
+  if (measured.empty() || out.empty() || margs.model.empty()) throw std::invalid_argument("need --measured, --model and --out (see --help)");
+  auto m = load_model(margs, overrides, out);
+  if (calibrator.empty()) calibrator = m.dem ? "gp" : "lm";
   if (calibrator != "lm" && calibrator != "gp") throw std::runtime_error("--calibrator: lm | gp");
   DiagnoseOptions opt;
   opt.use_gp = calibrator == "gp";
-  const auto d = diagnose(*m.ev, read_summary(measured).shear_points, m.free, m.params, EffectRegistry::builtin(), opt);
+  opt.gp.max_evaluations = m.gp_budget;
+  auto pts = read_summary(measured).shear_points;
+  const double scatter = cli::apply_model_scatter(m, pts);
+  const auto d = diagnose(*m.ev, pts, m.free, m.params, m.registry, opt);
   std::cout << "model: " << m.label << "\nverdict: " << d.verdict << (d.effect ? " (" + *d.effect + ")" : "") << "\n";
   for (const auto& c : d.ranking) std::cout << "  " << c.effect << ": " << c.sentence << "\n";
   for (const auto& t : d.next_tests) std::cout << "  next test: " << t.sentence << "\n";
   std::cout << "DEM-equivalent runs: " << d.n_dem_runs << "\n";
   json j = to_json(d);
   j["evaluator"] = m.label;
+  j["model_scatter_rel"] = scatter;
   write_json(std::filesystem::path(out) / "diagnosis.json", j);
   return 0;
 }

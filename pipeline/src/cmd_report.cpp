@@ -139,6 +139,9 @@ public:
       error("figure " + r.kind + " could not be rendered", e);
     }
   }
+  void paragraph(const std::string& text, const std::string& cls = "") {
+    body << "<p" << (cls.empty() ? "" : " class=\"" + cls + "\"") << ">" << esc(text) << "</p>\n";
+  }
   void table(const std::string& cls, const std::vector<std::string>& head,
              const std::vector<std::vector<std::string>>& rows) {
     body << "<table class=\"" << cls << "\"><thead><tr>";
@@ -319,13 +322,75 @@ int cmd_report(int argc, char** argv) {
   p.end();
 
   // --- calibration
-  p.section("calibration", "Calibration contour");
-  if (fs::is_regular_file(dir / "contour.json"))
+  p.section("calibration", "Calibration");
+  auto num = [](const json& v, int prec = 4) {
+    if (!v.is_number()) return std::string("–");
+    std::ostringstream os;
+    os.precision(prec);
+    os << v.get<double>();
+    return os.str();
+  };
+  bool any_calibration = false;
+  if (fs::is_regular_file(dir / "calibration.json")) {
+    any_calibration = true;
+    try {
+      std::ifstream in(dir / "calibration.json");
+      const json c = json::parse(in);
+      p.paragraph("Method: " + c.value("method", std::string("?")) + "; model: " + c.value("evaluator", std::string("?")) +
+                  "; " + num(c.value("n_dem_runs", json()), 6) + " DEM-equivalent runs.");
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& q : c.value("parameters", json::array()))
+        rows.push_back({q.value("name", std::string()), num(q.value("value", json())), num(q.value("std", json()), 2),
+                        q.value("unit", std::string())});
+      p.table("calibration", {"parameter", "value", "std", "unit"}, rows);
+      std::string effects;
+      for (const auto& e : c.value("effects", json::array())) effects += (effects.empty() ? "" : ", ") + e.get<std::string>();
+      p.paragraph("Normalised RMSE " + num(c.value("nrmse_before", json()), 3) + " before, " + num(c.value("nrmse_after", json()), 3) +
+                  " after" + (effects.empty() ? std::string() : " (with " + effects + ")") + ".");
+    } catch (const std::exception& e) {
+      p.error("calibration.json could not be read", e);
+    }
+  }
+  if (fs::is_regular_file(dir / "contour.json")) {
+    any_calibration = true;
     p.figure(req("contour"), "Simulated τsh over the parameter grid; bold: iso-lines of the measured targets; "
                              "dot: their intersection (the calibrated parameter set).",
              fig);
-  else
-    p.no_data("contour.json (written by `rstdem calibrate`)");
+  }
+  if (!any_calibration) p.no_data("contour.json or calibration.json (written by `rstdem calibrate`)");
+  p.end();
+
+  // --- diagnosis
+  p.section("diagnosis", "Diagnosis: which physical effect is missing");
+  if (fs::is_regular_file(dir / "diagnosis.json")) {
+    try {
+      std::ifstream in(dir / "diagnosis.json");
+      const json d = json::parse(in);
+      const std::string verdict = d.value("verdict", std::string("?"));
+      std::string head = "Verdict: " + verdict;
+      if (d.contains("effect") && d["effect"].is_string()) head += " (" + d["effect"].get<std::string>() + ")";
+      head += ". Normalised RMSE after calibrating the free parameters " + num(d.value("nrmse_free", json()), 3) +
+              ", with the effect " + num(d.value("nrmse_with_effect", json()), 3) + ", noise level " +
+              num(d.value("noise_nrmse", json()), 3) + "; " + num(d.value("n_dem_runs", json()), 6) + " DEM-equivalent runs.";
+      p.paragraph(head, "verdict");
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& c : d.value("ranking", json::array()))
+        rows.push_back({c.value("effect", std::string()), num(c.value("explained_fraction", json()), 3),
+                        c.value("sentence", std::string())});
+      p.table("diagnosis", {"effect", "explained fraction", "finding"}, rows);
+      for (const auto& t : d.value("ties", json::array())) {
+        std::string names;
+        for (const auto& e : t.value("effects", json::array())) names += (names.empty() ? "" : ", ") + e.get<std::string>();
+        p.paragraph("Not separable on this test design: " + names + " (similarity " + num(t.value("similarity", json()), 3) + ").");
+      }
+      for (const auto& t : d.value("next_tests", json::array()))
+        if (t.contains("sentence")) p.paragraph("Next test: " + t["sentence"].get<std::string>() + ".");
+    } catch (const std::exception& e) {
+      p.error("diagnosis.json could not be read", e);
+    }
+  } else {
+    p.no_data("diagnosis.json (written by `rstdem diagnose`)");
+  }
   p.end();
 
   // --- shear curves: the measured exports listed in summary.json, plus replayed ones if given

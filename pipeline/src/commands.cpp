@@ -19,9 +19,12 @@ int cmd_vtk(int, char**);
 int cmd_replay(int, char**);
 int cmd_bed(int, char**);
 int cmd_sweep(int, char**);
+int cmd_synth(int, char**);
+int cmd_run(int, char**);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
+      {"run", "the main job: analyse -> calibrate -> replay -> compare -> diagnose -> report", cmd_run},
       {"render", "render a figure to PNG off-screen", cmd_render},
       {"report", "write report.html", cmd_report},
       {"analyse", "analyse RST exports -> yield loci, flow function, CIs", cmd_analyse},
@@ -35,6 +38,7 @@ const std::vector<Command>& commands() {
       {"replay", "DEM replay of ring shear tests (exports or plans) -> curves, summary.json", cmd_replay},
       {"bed", "time-consolidated DEM bed (after-consolidation relations) as a checkpoint", cmd_bed},
       {"sweep", "run many replays (local pool or MPI), resumable", cmd_sweep},
+      {"synth", "measured-like exports from DEM replays with hidden effects (tests of diagnose)", cmd_synth},
   };
   return table;
 }

@@ -13,6 +13,9 @@ using nlohmann::json;
 
 namespace {
 bool same(double a, double b) { return std::abs(a - b) <= 1e-6 * std::max({1.0, std::abs(a), std::abs(b)}); }
+bool same_moisture(const std::optional<double>& a, const std::optional<double>& b) {
+  return a.has_value() == b.has_value() && (!a || same(*a, *b));
+}
 
 std::optional<double> opt_num(const json& j, const char* key) {
   if (!j.contains(key) || j[key].is_null()) return std::nullopt;
@@ -65,6 +68,7 @@ AnalysisSummary parse_summary(const json& j) {
     p.condition.consolidation_time_h = sp.at("consolidation_time_h").get<double>();
     p.condition.sigma_pre_Pa = sp.at("sigma_pre_Pa").get<double>();
     p.condition.sigma_sh_Pa = sp.at("sigma_sh_Pa").get<double>();
+    p.condition.moisture_wt_pct = opt_num(sp, "moisture_wt_pct");  // absent (older summaries) or null: not given
     const json& t = sp.at("tau_sh_Pa");
     auto mean = opt_num(t, "mean");
     if (!mean) {
@@ -86,6 +90,7 @@ AnalysisSummary parse_summary(const json& j) {
         GroupQuantity gq;
         gq.consolidation_time_h = g.at("consolidation_time_h").get<double>();
         gq.sigma_pre_Pa = g.at("sigma_pre_Pa").get<double>();
+        gq.moisture_wt_pct = opt_num(g, "moisture_wt_pct");
         gq.quantity = name;
         gq.mean = opt_num(q, "mean");
         gq.std = opt_num(q, "std");
@@ -164,6 +169,7 @@ Comparison compare_points(const std::vector<MeasuredPoint>& measured, const std:
     r.consolidation_time_h = m.condition.consolidation_time_h;
     r.sigma_pre_Pa = m.condition.sigma_pre_Pa;
     r.sigma_sh_Pa = m.condition.sigma_sh_Pa;
+    r.moisture_wt_pct = m.condition.moisture_wt_pct;
     r.measured = m.mean_Pa;
     r.measured_std = m.std_Pa;
     r.ci80 = m.ci80_Pa;
@@ -191,7 +197,7 @@ Comparison compare_summaries(const AnalysisSummary& measured, const AnalysisSumm
     for (std::size_t k = 0; k < model.shear_points.size(); ++k) {
       const auto& b = model.shear_points[k].condition;
       if (same(a.consolidation_time_h, b.consolidation_time_h) && same(a.sigma_pre_Pa, b.sigma_pre_Pa) &&
-          same(a.sigma_sh_Pa, b.sigma_sh_Pa)) {
+          same(a.sigma_sh_Pa, b.sigma_sh_Pa) && same_moisture(a.moisture_wt_pct, b.moisture_wt_pct)) {
         values[i] = model.shear_points[k].mean_Pa;
         model_std[i] = model.shear_points[k].std_Pa;
         model_used[k] = true;
@@ -214,7 +220,9 @@ Comparison compare_summaries(const AnalysisSummary& measured, const AnalysisSumm
       r.quantity = q;
       r.consolidation_time_h = g.consolidation_time_h;
       r.sigma_pre_Pa = g.sigma_pre_Pa;
-      r.label = "t" + num(g.consolidation_time_h) + "h_pre" + num(g.sigma_pre_Pa) + "Pa:" + q;
+      r.moisture_wt_pct = g.moisture_wt_pct;
+      r.label = "t" + num(g.consolidation_time_h) + "h_pre" + num(g.sigma_pre_Pa) + "Pa" +
+                (g.moisture_wt_pct ? "_w" + num(*g.moisture_wt_pct) + "wt%" : std::string()) + ":" + q;
       if (!g.mean) {
         c.warnings.push_back("measured " + r.label + " is null, not compared");
         continue;
@@ -224,7 +232,8 @@ Comparison compare_summaries(const AnalysisSummary& measured, const AnalysisSumm
       r.ci80 = g.ci80;
       r.ci95 = g.ci95;
       for (const auto& h : model.derived)
-        if (h.quantity == q && same(h.consolidation_time_h, g.consolidation_time_h) && same(h.sigma_pre_Pa, g.sigma_pre_Pa)) {
+        if (h.quantity == q && same(h.consolidation_time_h, g.consolidation_time_h) && same(h.sigma_pre_Pa, g.sigma_pre_Pa) &&
+            same_moisture(h.moisture_wt_pct, g.moisture_wt_pct)) {
           r.model = h.mean;
           r.model_std = h.std;
         }
@@ -245,6 +254,7 @@ json row_json(const PointComparison& r) {
           {"consolidation_time_h", r.consolidation_time_h},
           {"sigma_pre_Pa", r.sigma_pre_Pa},
           {"sigma_sh_Pa", r.quantity == "tau_sh_Pa" ? json(r.sigma_sh_Pa) : json(nullptr)},
+          {"moisture_wt_pct", opt_json(r.moisture_wt_pct)},
           {"measured", r.measured},
           {"measured_std", opt_json(r.measured_std)},
           {"ci80", ci_json(r.ci80)},
@@ -295,14 +305,14 @@ void write_comparison(const Comparison& c, const std::filesystem::path& out, con
   std::ofstream f(out / "comparison.csv");
   if (!f) throw std::runtime_error("cannot write " + (out / "comparison.csv").string());
   f << "condition,consolidation_time_h,sigma_sh_Pa,measured_Pa,ci80_low_Pa,ci80_high_Pa,model_Pa,"
-       "sigma_pre_Pa,measured_std_Pa,residual_Pa,normalised_residual,outside_ci80\n";
+       "sigma_pre_Pa,measured_std_Pa,residual_Pa,normalised_residual,outside_ci80,moisture_wt_pct\n";
   auto o = [](const std::optional<double>& v) { return v ? num(*v) : std::string(); };
   for (const auto& r : c.points) {
     f << r.label << ',' << num(r.consolidation_time_h) << ',' << num(r.sigma_sh_Pa) << ',' << num(r.measured) << ','
       << (r.ci80 ? num(r.ci80->low) : "") << ',' << (r.ci80 ? num(r.ci80->high) : "") << ',' << o(r.model) << ','
       << num(r.sigma_pre_Pa) << ',' << o(r.measured_std) << ',' << (r.model ? num(r.residual) : "") << ','
       << (r.model ? num(r.normalised_residual) : "") << ','
-      << (r.outside_ci80 ? (*r.outside_ci80 ? "1" : "0") : "") << '\n';
+      << (r.outside_ci80 ? (*r.outside_ci80 ? "1" : "0") : "") << ',' << o(r.moisture_wt_pct) << '\n';
   }
 }
 

@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "rstdem/common/error.hpp"
 #include "rstdem/rst_analysis/io.hpp"
@@ -40,9 +41,19 @@ std::string g(double v) {
   o << v;
   return o.str();
 }
-// Series key: (time, preshear stress) rounded so that 0.5 and 0.5000001 match.
-std::pair<long, long> key(double t_h, double pre_Pa) {
-  return {std::lround(t_h * 1e6), std::lround(std::isfinite(pre_Pa) ? pre_Pa : -1)};
+// Series key: (time, preshear stress, moisture) rounded so that 0.5 and 0.5000001 match; moisture NaN = not given.
+using SeriesKey = std::tuple<long, long, long>;
+SeriesKey key(double t_h, double pre_Pa, double w = viz::kNaN) {
+  return {std::lround(t_h * 1e6), std::lround(std::isfinite(pre_Pa) ? pre_Pa : -1),
+          std::isfinite(w) ? std::lround(w * 1e6) : -1};
+}
+// Series label: "t = 0.5 h", + ", σpre = 4000 Pa" when the figure has several preshear stresses, + ", w = 4 wt%"
+// when a moisture content is given (add_trial_points builds the same text from points.csv).
+std::string series_label(double t, double pre, double w, bool several_pre, bool any_moisture) {
+  std::string label = "t = " + g(t) + " h";
+  if (several_pre) label += ", σpre = " + g(pre) + " Pa";
+  if (any_moisture) label += std::isfinite(w) ? ", w = " + g(w) + " wt%" : ", w not given";
+  return label;
 }
 
 }  // namespace
@@ -69,18 +80,20 @@ viz::YieldLociInput yield_loci_from_summary(const json& s, const std::string& ci
   const json groups = s.value("groups", json::array());
   const json points = s.value("shear_points", json::array());
   const json loci = s.value("loci", json::array());
-  std::map<std::pair<long, long>, viz::YieldLocusSeries> series;
-  std::map<std::pair<long, long>, std::pair<double, double>> tp;  // key -> (time, pre)
+  std::map<SeriesKey, viz::YieldLocusSeries> series;
+  std::map<SeriesKey, std::tuple<double, double, double>> tp;  // key -> (time, pre, moisture)
   std::set<long> pres;
-  auto get = [&](double t, double pre) -> viz::YieldLocusSeries& {
-    const auto k = key(t, pre);
-    tp[k] = {t, pre};
+  bool any_moisture = false;
+  auto get = [&](double t, double pre, double w) -> viz::YieldLocusSeries& {
+    const auto k = key(t, pre, w);
+    tp[k] = {t, pre, w};
+    any_moisture = any_moisture || std::isfinite(w);
     return series[k];
   };
   for (const auto& gr : groups) {
-    const double t = num(gr, "consolidation_time_h"), pre = num(gr, "sigma_pre_Pa");
+    const double t = num(gr, "consolidation_time_h"), pre = num(gr, "sigma_pre_Pa"), w = num(gr, "moisture_wt_pct");
     const json q = gr.value("quantities", json::object());
-    auto& ser = get(t, pre);
+    auto& ser = get(t, pre, w);
     ser.tau_c_Pa = mean_of(q, "tau_c_Pa");
     ser.slope = std::tan(mean_of(q, "phi_lin_deg") * M_PI / 180);
     const double s1 = mean_of(q, "sigma_1_Pa"), s2 = mean_of(q, "sigma_2_Pa"), sc = mean_of(q, "sigma_c_Pa");
@@ -90,15 +103,15 @@ viz::YieldLociInput yield_loci_from_summary(const json& s, const std::string& ci
     if (std::isfinite(pre) && std::isfinite(tau_pre)) ser.preshear.push_back({pre, tau_pre});
   }
   for (const auto& p : points) {
-    const double t = num(p, "consolidation_time_h"), pre = num(p, "sigma_pre_Pa");
+    const double t = num(p, "consolidation_time_h"), pre = num(p, "sigma_pre_Pa"), w = num(p, "moisture_wt_pct");
     const json tau = p.value("tau_sh_Pa", json::object());
     const auto [lo, hi] = ci_of(tau, ci_key);
-    get(t, pre).points.push_back({num(p, "sigma_sh_Pa"), num(tau, "mean"), lo, hi});
+    get(t, pre, w).points.push_back({num(p, "sigma_sh_Pa"), num(tau, "mean"), lo, hi});
   }
   if (points.empty()) {
     for (const auto& l : loci) {
-      const double t = num(l, "consolidation_time_h"), pre = num(l, "sigma_pre_Pa");
-      auto& ser = get(t, pre);
+      const double t = num(l, "consolidation_time_h"), pre = num(l, "sigma_pre_Pa"), w = num(l, "moisture_wt_pct");
+      auto& ser = get(t, pre, w);
       const json sx = l.value("sigma_sh_Pa", json::array()), ty = l.value("tau_sh_Pa", json::array());
       for (std::size_t k = 0; k < sx.size() && k < ty.size(); ++k)
         if (sx[k].is_number() && ty[k].is_number()) ser.points.push_back({sx[k].get<double>(), ty[k].get<double>()});
@@ -108,11 +121,10 @@ viz::YieldLociInput yield_loci_from_summary(const json& s, const std::string& ci
       }
     }
   }
-  for (const auto& [k, v] : tp) pres.insert(k.second);
+  for (const auto& [k, v] : tp) pres.insert(std::get<1>(k));
   for (auto& [k, ser] : series) {
-    const auto [t, pre] = tp[k];
-    ser.label = "t = " + g(t) + " h";
-    if (pres.size() > 1) ser.label += ", σpre = " + g(pre) + " Pa";
+    const auto [t, pre, w] = tp[k];
+    ser.label = series_label(t, pre, w, pres.size() > 1, any_moisture);
     if (!ser.points.empty() || !ser.circles.empty()) in.series.push_back(ser);
   }
   if (in.series.empty()) throw std::runtime_error("summary has no groups, shear_points or loci to plot");
@@ -123,10 +135,11 @@ void add_trial_points(viz::YieldLociInput& in, const fs::path& csv) {
   const auto rows = rst::read_points_table(csv);
   // Match rows to series by label text built the same way as above.
   std::set<long> pres;
-  for (const auto& r : rows) pres.insert(std::lround(r.sigma_pre_Pa));
+  bool any_moisture = false;
+  for (const auto& r : rows) pres.insert(std::lround(r.sigma_pre_Pa)), any_moisture = any_moisture || r.moisture_wt_pct;
   for (const auto& r : rows) {
-    std::string label = "t = " + g(r.consolidation_time_h) + " h";
-    if (pres.size() > 1) label += ", σpre = " + g(r.sigma_pre_Pa) + " Pa";
+    const std::string label = series_label(r.consolidation_time_h, r.sigma_pre_Pa, r.moisture_wt_pct.value_or(viz::kNaN),
+                                           pres.size() > 1, any_moisture);
     auto it = std::find_if(in.series.begin(), in.series.end(), [&](const auto& s) { return s.label == label; });
     if (it == in.series.end()) continue;
     it->trials.push_back({r.sigma_sh_Pa, r.tau_sh_Pa});
@@ -137,12 +150,14 @@ std::vector<viz::FlowFunctionPoint> flow_function_from_summary(const json& s, co
   std::vector<viz::FlowFunctionPoint> out;
   const json groups = s.value("groups", json::array());
   std::set<long> pres;
-  for (const auto& gr : groups) pres.insert(std::lround(num(gr, "sigma_pre_Pa")));
+  bool any_moisture = false;
+  for (const auto& gr : groups)
+    pres.insert(std::lround(num(gr, "sigma_pre_Pa"))), any_moisture = any_moisture || std::isfinite(num(gr, "moisture_wt_pct"));
   for (const auto& gr : groups) {
     const json q = gr.value("quantities", json::object());
     viz::FlowFunctionPoint p;
-    p.label = "t = " + g(num(gr, "consolidation_time_h")) + " h";
-    if (pres.size() > 1) p.label += ", σpre = " + g(num(gr, "sigma_pre_Pa")) + " Pa";
+    p.label = series_label(num(gr, "consolidation_time_h"), num(gr, "sigma_pre_Pa"), num(gr, "moisture_wt_pct"),
+                           pres.size() > 1, any_moisture);
     p.sigma_1_Pa = mean_of(q, "sigma_1_Pa");
     p.sigma_c_Pa = mean_of(q, "sigma_c_Pa");
     std::tie(p.sigma_c_low_Pa, p.sigma_c_high_Pa) = ci_of(q.value("sigma_c_Pa", json::object()), ci_key);

@@ -1,6 +1,8 @@
 // DEM replay orchestration (replay.hpp; docs/replay.md).
 #include "rstdem/pipeline/replay.hpp"
 
+#include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -62,11 +64,28 @@ bool is_plan(const fs::path& p) {
   return false;
 }
 
-std::string group_key(const ReplayCondition& c, ConsolidationMethod m) {
+std::string moisture_tag(const std::optional<double>& w) { return w ? "_w" + num(*w) + "wt" : std::string(); }
+}  // namespace
+
+std::string replay_group_key(const ReplayCondition& c, bool time_changes_parameters) {
   // "after": the consolidation time changes the parameters from the filling on (thesis), so it is its own group.
-  const double t = m == ConsolidationMethod::after ? c.consolidation_time_h : 0.0;
-  return "pre" + num(c.sigma_pre_Pa) + "Pa_t" + num(t) + "h_rep" + std::to_string(c.replicate);
+  // A moisture level changes the liquid bridges from the filling on: its own group too (own preshear checkpoint).
+  const double t = time_changes_parameters ? c.consolidation_time_h : 0.0;
+  return "pre" + num(c.sigma_pre_Pa) + "Pa" + moisture_tag(c.moisture_wt_pct) + "_t" + num(t) + "h_rep" +
+         std::to_string(c.replicate);
 }
+
+std::vector<std::string> condition_overrides(const std::vector<std::string>& overrides, const ReplayCondition& c) {
+  std::vector<std::string> ov = overrides;
+  if (c.moisture_wt_pct) {
+    char v[64];
+    const auto end = std::to_chars(v, v + sizeof v, *c.moisture_wt_pct).ptr;  // shortest text that reads back exactly
+    ov.insert(ov.end(), {std::string(kMoistureOverride), std::string(v, end)});
+  }
+  return ov;
+}
+
+namespace {
 
 rst::Trial make_trial(const ReplayCondition& c, const ShearCell& cell, const ScenarioConfig& sc, const std::string& config_path) {
   rst::Trial t;
@@ -79,6 +98,7 @@ rst::Trial make_trial(const ReplayCondition& c, const ShearCell& cell, const Sce
   m.sigma_sh_Pa = c.sigma_sh_Pa;
   m.consolidation_time_h = c.consolidation_time_h;
   if (c.consolidation_time_h > 0) m.consolidation_stress_Pa = c.consolidation_stress_Pa;
+  m.moisture_wt_pct = c.moisture_wt_pct;
   const auto& g = sc.cell.geometry;
   const bool box = g.mode == dem::scenarios::CellMode::periodic_box;
   for (const auto& r : cell.state.reports)
@@ -125,40 +145,65 @@ struct Progress {
 ReplayPlan read_plan(const fs::path& path) {
   po::options_description schema;
   schema.add_options()("plan.name", po::value<std::string>()->default_value(path.stem().string()), "plan name")(
-      "plan.sigma_pre_Pa", po::value<double>(), "preshear normal stress")(
+      "plan.sigma_pre_Pa", po::value<std::string>(), "preshear normal stresses (list)")(
       "plan.sigma_sh_Pa", po::value<std::string>(), "shear-to-failure normal stresses (list)")(
       "plan.consolidation_time_h", po::value<std::string>()->default_value("0"), "consolidation times (list)")(
       "plan.consolidation_stress_Pa", po::value<double>()->default_value(0.0), "consolidation stress sigma_1")(
+      "plan.moisture_wt_pct", po::value<std::string>(), "sample moisture contents in wt% (list; default: not set)")(
       "plan.replicates", po::value<int>()->default_value(1), "replicates (different seeds)");
   const ini::Config cfg = ini::Config::load(path.string(), schema);
   ReplayPlan plan;
   plan.name = cfg.get<std::string>("plan.name");
-  const double pre = cfg.get<double>("plan.sigma_pre_Pa");
-  if (!(pre > 0)) cfg.fail("plan.sigma_pre_Pa", "must be > 0");
+  const auto pres = number_list(cfg, "plan.sigma_pre_Pa");
+  for (double pre : pres)
+    if (!(pre > 0)) cfg.fail("plan.sigma_pre_Pa", "each value must be > 0");
   const auto shs = number_list(cfg, "plan.sigma_sh_Pa");
+  std::vector<std::optional<double>> moistures{std::nullopt};
+  if (cfg.given("plan.moisture_wt_pct")) {
+    moistures.clear();
+    for (double w : number_list(cfg, "plan.moisture_wt_pct")) {
+      if (!(w >= 0)) cfg.fail("plan.moisture_wt_pct", "each value must be >= 0 wt%");
+      moistures.push_back(w);
+    }
+  }
   const auto times = number_list(cfg, "plan.consolidation_time_h");
   const double stress = cfg.get<double>("plan.consolidation_stress_Pa");
   const int reps = cfg.get<int>("plan.replicates");
   if (reps < 1) cfg.fail("plan.replicates", "must be >= 1");
-  for (double s : shs)
-    if (!(s > 0 && s < pre)) cfg.fail("plan.sigma_sh_Pa", "each value must lie in (0, sigma_pre_Pa)");
+  // Each sigma_sh pairs with every sigma_pre above it; a sigma_pre without any sigma_sh below it, or a sigma_sh
+  // that no sigma_pre exceeds, would silently drop tests: both are errors.
+  for (double s : shs) {
+    if (!(s > 0)) cfg.fail("plan.sigma_sh_Pa", "each value must be > 0");
+    if (std::none_of(pres.begin(), pres.end(), [&](double pre) { return s < pre; }))
+      cfg.fail("plan.sigma_sh_Pa", "value " + num(s) + " Pa is not below any sigma_pre_Pa (each must lie in (0, sigma_pre_Pa))");
+  }
+  for (double pre : pres)
+    if (std::none_of(shs.begin(), shs.end(), [&](double s) { return s < pre; }))
+      cfg.fail("plan.sigma_pre_Pa", "sigma_pre " + num(pre) + " Pa has no sigma_sh_Pa below it (no shear point)");
   for (double t : times) {
     if (!(t >= 0)) cfg.fail("plan.consolidation_time_h", "must be >= 0");
     if (t > 0 && !(stress > 0)) cfg.fail("plan.consolidation_stress_Pa", "required (> 0) when a consolidation time is > 0");
   }
+  // Order: replicate, sigma_pre, moisture, time, sigma_sh (a plan with one sigma_pre and no moisture keeps the
+  // order and test ids it always had).
   for (int r = 1; r <= reps; ++r)
-    for (double t : times)
-      for (double s : shs) {
-        ReplayCondition c;
-        c.sigma_pre_Pa = pre;
-        c.sigma_sh_Pa = s;
-        c.consolidation_time_h = t;
-        c.consolidation_stress_Pa = t > 0 ? stress : 0.0;
-        c.replicate = r;
-        c.test_id = plan.name + "_t" + num(t) + "h_pre" + num(pre) + "Pa_sh" + num(s) + "Pa_r" + std::to_string(r);
-        c.source = path.string();
-        plan.conditions.push_back(c);
-      }
+    for (double pre : pres)
+      for (const auto& w : moistures)
+        for (double t : times)
+          for (double s : shs) {
+            if (!(s < pre)) continue;
+            ReplayCondition c;
+            c.sigma_pre_Pa = pre;
+            c.sigma_sh_Pa = s;
+            c.consolidation_time_h = t;
+            c.consolidation_stress_Pa = t > 0 ? stress : 0.0;
+            c.replicate = r;
+            c.moisture_wt_pct = w;
+            c.test_id = plan.name + "_t" + num(t) + "h_pre" + num(pre) + "Pa_sh" + num(s) + "Pa" + moisture_tag(w) + "_r" +
+                        std::to_string(r);
+            c.source = path.string();
+            plan.conditions.push_back(c);
+          }
   return plan;
 }
 
@@ -179,6 +224,7 @@ ReplayPlan load_tests(const std::vector<fs::path>& inputs) {
     c.consolidation_time_h = t.meta.consolidation_time_h;
     c.consolidation_stress_Pa = t.meta.consolidation_stress_Pa.value_or(0.0);
     c.replicate = t.meta.replicate;
+    c.moisture_wt_pct = t.meta.moisture_wt_pct;
     c.source = p.string();
     if (plan.name.empty()) plan.name = "exports";
     plan.conditions.push_back(c);
@@ -212,16 +258,28 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
   std::map<std::string, int> seen_ids;
   for (const auto& c : plan.conditions)
     if (++seen_ids[c.test_id] > 1) throw std::invalid_argument("replay: duplicate test id " + c.test_id);
-
+  // A moisture level is a config override (the liquid-bridge model's water content), so the scenario config is
+  // reloaded once per level with the extra override; conditions without moisture use the base config.
+  std::map<double, ScenarioConfig> config_of_moisture;
+  auto config_for = [&](const ReplayCondition& c) -> const ScenarioConfig& {
+    if (!c.moisture_wt_pct) return base;
+    auto it = config_of_moisture.find(*c.moisture_wt_pct);
+    if (it == config_of_moisture.end())
+      it = config_of_moisture
+               .emplace(*c.moisture_wt_pct, dem::scenarios::load_scenario_config(config_path, condition_overrides(overrides, c)))
+               .first;
+    return it->second;
+  };
 
   for (const ReplayCondition& c : plan.conditions) {
     // Per-condition model: with "after", a consolidation time t > 0 replaces mu and the surface energy by the
     // relations at t; t = 0 (the instantaneous locus) uses the config's own [material] values (the 0 h set).
-    ScenarioConfig sc = base;
+    const ScenarioConfig& cbase = config_for(c);
+    ScenarioConfig sc = cbase;
     if (method == ConsolidationMethod::after && c.consolidation_time_h > 0)
-      sc.cell.dem = dem::scenarios::consolidated_after(base.cell.dem, base.consolidation.after, c.consolidation_time_h);
-    sc.cell.dem.simulation.seed = base.cell.dem.simulation.seed + (c.replicate - 1);
-    const std::string gkey = group_key(c, method);
+      sc.cell.dem = dem::scenarios::consolidated_after(cbase.cell.dem, cbase.consolidation.after, c.consolidation_time_h);
+    sc.cell.dem.simulation.seed = cbase.cell.dem.simulation.seed + (c.replicate - 1);
+    const std::string gkey = replay_group_key(c, method == ConsolidationMethod::after);
     const fs::path presheared = work / (gkey + "_presheared.h5");
     Progress progress{opt.progress, c.test_id};
     std::size_t sample_counter = 0;
@@ -343,6 +401,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
         h5::set_attr(g, "sigma_pre_Pa", p.condition.sigma_pre_Pa);
         h5::set_attr(g, "sigma_sh_Pa", p.condition.sigma_sh_Pa);
         h5::set_attr(g, "consolidation_time_h", p.condition.consolidation_time_h);
+        if (p.condition.moisture_wt_pct) h5::set_attr(g, "moisture_wt_pct", *p.condition.moisture_wt_pct);
         h5::set_attr(g, "tau_sh_Pa", p.tau_sh_Pa.value_or(NAN));
         h5::set_attr(g, "tau_pre_Pa", p.tau_pre_Pa.value_or(NAN));
         h5::set_attr(g, "bulk_density_kg_m3", p.bulk_density_kg_m3);

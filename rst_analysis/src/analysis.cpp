@@ -36,8 +36,14 @@ double nominal_3sig(double v) {
   return std::round(v / p) * p;
 }
 
-std::string make_locus_id(double t_h, double sigma_pre, int replicate) {
-  return "t" + num(t_h) + "h_pre" + num(sigma_pre) + "Pa_r" + std::to_string(replicate);
+// "t0.5h_pre4000Pa_r1"; with a moisture level "t0.5h_pre4000Pa_w2wt_r1" (ids without moisture stay as before).
+std::string make_locus_id(double t_h, double sigma_pre, int replicate, const std::optional<double>& moisture) {
+  return "t" + num(t_h) + "h_pre" + num(sigma_pre) + "Pa" + (moisture ? "_w" + num(*moisture) + "wt" : std::string()) +
+         "_r" + std::to_string(replicate);
+}
+std::string moisture_text(const std::optional<double>& w) { return w ? num(*w) + " wt%" : std::string("not given"); }
+bool same_moisture(const std::optional<double>& a, const std::optional<double>& b) {
+  return a.has_value() == b.has_value() && (!a || same(*a, *b));
 }
 
 std::optional<double> mean_of(const std::vector<double>& v) {
@@ -113,7 +119,8 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     p.replicate = t.meta.replicate;
     p.sigma_pre_nominal_Pa = t.meta.sigma_pre_Pa;
     p.sigma_sh_nominal_Pa = t.meta.sigma_sh_Pa;
-    p.locus_id = make_locus_id(p.consolidation_time_h, p.sigma_pre_nominal_Pa, p.replicate);
+    p.moisture_wt_pct = t.meta.moisture_wt_pct;
+    p.locus_id = make_locus_id(p.consolidation_time_h, p.sigma_pre_nominal_Pa, p.replicate, p.moisture_wt_pct);
     p.bulk_density_kg_m3 = st.bulk_density_kg_m3 ? st.bulk_density_kg_m3 : t.meta.bulk_density_kg_m3;
     const TrialReduction red = reduce_trial(t, st.steady, st.peak);
     p.sigma_pre_Pa = red.sigma_pre_Pa, p.tau_pre_Pa = red.tau_pre_Pa;
@@ -122,15 +129,23 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     p.notes = red.notes;
     res.points.push_back(std::move(p));
   }
-  std::map<std::string, std::pair<double, std::string>> table_locus_time;  // locus -> (t, where first seen)
+  struct FirstSeen {
+    double t_h;
+    std::optional<double> moisture;
+  };
+  std::map<std::string, FirstSeen> table_locus;  // locus -> its first row's time and moisture
   for (std::size_t i = 0; i < input.table_rows.size(); ++i) {
     const PointRow& r = input.table_rows[i];
     const std::string& file = input.table_files[i];
-    auto [it, fresh] = table_locus_time.emplace(r.locus_id, std::make_pair(r.consolidation_time_h, file));
-    if (!fresh && !same(it->second.first, r.consolidation_time_h))
+    auto [it, fresh] = table_locus.emplace(r.locus_id, FirstSeen{r.consolidation_time_h, r.moisture_wt_pct});
+    if (!fresh && !same(it->second.t_h, r.consolidation_time_h))
       throw InputError(file, r.line, "consolidation_time_h",
-                       "locus '" + r.locus_id + "' mixes consolidation times " + num(it->second.first) + " and " +
+                       "locus '" + r.locus_id + "' mixes consolidation times " + num(it->second.t_h) + " and " +
                            num(r.consolidation_time_h) + " h");
+    if (!fresh && !same_moisture(it->second.moisture, r.moisture_wt_pct))
+      throw InputError(file, r.line, "moisture_wt_pct",
+                       "locus '" + r.locus_id + "' mixes moisture contents " + moisture_text(it->second.moisture) +
+                           " and " + moisture_text(r.moisture_wt_pct));
     PointRecord p;
     p.trial_id = r.trial_id.empty() ? fs::path(file).stem().string() + ":" + std::to_string(r.line) : r.trial_id;
     p.file = file;
@@ -140,6 +155,7 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     p.replicate = r.replicate.value_or(0);
     p.sigma_pre_nominal_Pa = nominal_3sig(r.sigma_pre_Pa);
     p.sigma_sh_nominal_Pa = r.sigma_sh_Pa;
+    p.moisture_wt_pct = r.moisture_wt_pct;
     p.sigma_pre_Pa = r.sigma_pre_Pa, p.tau_pre_Pa = r.tau_pre_Pa;
     p.sigma_sh_Pa = r.sigma_sh_Pa, p.tau_sh_Pa = r.tau_sh_Pa;
     p.bulk_density_kg_m3 = st.bulk_density_kg_m3;
@@ -167,6 +183,7 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     L.consolidation_time_h = pts.front()->consolidation_time_h;
     L.replicate = pts.front()->replicate;
     L.sigma_pre_nominal_Pa = pts.front()->sigma_pre_nominal_Pa;
+    L.moisture_wt_pct = pts.front()->moisture_wt_pct;
     std::vector<const PointRecord*> kept;
     for (auto* p : pts)
       if (p->kept()) kept.push_back(p);
@@ -191,8 +208,8 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     res.loci.push_back(std::move(L));
   }
   std::sort(res.loci.begin(), res.loci.end(), [](const LocusResult& a, const LocusResult& b) {
-    return std::tie(a.consolidation_time_h, a.sigma_pre_nominal_Pa, a.replicate, a.locus_id) <
-           std::tie(b.consolidation_time_h, b.sigma_pre_nominal_Pa, b.replicate, b.locus_id);
+    return std::tie(a.consolidation_time_h, a.sigma_pre_nominal_Pa, a.moisture_wt_pct, a.replicate, a.locus_id) <
+           std::tie(b.consolidation_time_h, b.sigma_pre_nominal_Pa, b.moisture_wt_pct, b.replicate, b.locus_id);
   });
 
   // 4. Instantaneous loci first: their steady-state circle is sigma_1 for the time loci of the same preshear (§2).
@@ -216,7 +233,9 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     std::string note;
     std::vector<const MohrCircle*> group;
     for (const auto& I : res.loci) {
-      if (I.consolidation_time_h != 0.0 || !same(I.sigma_pre_nominal_Pa, L.sigma_pre_nominal_Pa)) continue;
+      if (I.consolidation_time_h != 0.0 || !same(I.sigma_pre_nominal_Pa, L.sigma_pre_nominal_Pa) ||
+          !same_moisture(I.moisture_wt_pct, L.moisture_wt_pct))
+        continue;
       auto it = circle_of.find(I.locus_id);
       if (it == circle_of.end()) continue;
       group.push_back(&it->second);
@@ -233,12 +252,14 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
       m.phi_e_deg = std::asin(m.radius_Pa / m.centre_Pa) * 180.0 / std::numbers::pi;
       circle = m;
       L.sigma_1_source = "instantaneous group mean (t = 0 h, sigma_pre " + num(L.sigma_pre_nominal_Pa) + " Pa, " +
+                         (L.moisture_wt_pct ? "moisture " + moisture_text(L.moisture_wt_pct) + ", " : std::string()) +
                          std::to_string(group.size()) + " loci)";
     }
     if (!circle) {
       L.sigma_1_source = "none";
-      note = "no instantaneous (t = 0 h) locus with sigma_pre " + num(L.sigma_pre_nominal_Pa) +
-             " Pa and a steady-state circle: sigma_1 and ff_c,t undefined";
+      note = "no instantaneous (t = 0 h) locus with sigma_pre " + num(L.sigma_pre_nominal_Pa) + " Pa" +
+             (L.moisture_wt_pct ? ", moisture " + moisture_text(L.moisture_wt_pct) : std::string()) +
+             " and a steady-state circle: sigma_1 and ff_c,t undefined";
     }
     derive(L, circle);
     if (!circle) {
@@ -253,15 +274,18 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
     }
   }
 
-  // 5. Groups over replicates: derived quantities per replicate, then mean and t-intervals (§5).
-  std::map<std::pair<double, double>, std::vector<const LocusResult*>> by_group;
-  for (const auto& L : res.loci) by_group[{L.consolidation_time_h, L.sigma_pre_nominal_Pa}].push_back(&L);
+  // 5. Groups over replicates: derived quantities per replicate, then mean and t-intervals (§5). Moisture is part
+  // of the key (absent = its own level), so a dried and a humid sample are never pooled.
+  std::map<std::tuple<double, double, std::optional<double>>, std::vector<const LocusResult*>> by_group;
+  for (const auto& L : res.loci)
+    by_group[{L.consolidation_time_h, L.sigma_pre_nominal_Pa, L.moisture_wt_pct}].push_back(&L);
   static const char* kQuantities[] = {"tau_c_Pa", "slope", "phi_lin_deg", "sigma_c_Pa", "sigma_1_Pa", "sigma_2_Pa",
                                       "phi_e_deg", "phi_sf_deg", "ff_c", "ff_rho", "tau_pre_Pa"};
   for (const auto& [key, loci] : by_group) {
     GroupResult g;
-    g.consolidation_time_h = key.first;
-    g.sigma_pre_Pa = key.second;
+    g.consolidation_time_h = std::get<0>(key);
+    g.sigma_pre_Pa = std::get<1>(key);
+    g.moisture_wt_pct = std::get<2>(key);
     for (auto* L : loci) g.locus_ids.push_back(L->locus_id);
     for (const char* qn : kQuantities) {
       std::vector<double> v;
@@ -305,11 +329,13 @@ AnalysisResult analyse(const AnalysisInput& input, const AnalysisSettings& st) {
   }
 
   // 6. Shear points over replicates (Table 4.7-style means per normal stress).
-  std::map<std::tuple<double, double, double>, std::vector<double>> by_level;
+  std::map<std::tuple<double, double, std::optional<double>, double>, std::vector<double>> by_level;
   for (const auto& p : res.points)
-    if (p.kept()) by_level[{p.consolidation_time_h, p.sigma_pre_nominal_Pa, p.sigma_sh_nominal_Pa}].push_back(*p.tau_sh_Pa);
+    if (p.kept())
+      by_level[{p.consolidation_time_h, p.sigma_pre_nominal_Pa, p.moisture_wt_pct, p.sigma_sh_nominal_Pa}].push_back(*p.tau_sh_Pa);
   for (const auto& [k, v] : by_level)
-    res.shear_points.push_back({std::get<0>(k), std::get<1>(k), std::get<2>(k), replicate_stats(v, st.ci_levels)});
+    res.shear_points.push_back(
+        {std::get<0>(k), std::get<1>(k), std::get<3>(k), replicate_stats(v, st.ci_levels), std::get<2>(k)});
 
   // 7. Reference comparison: explicit table, else one named in the exports (relative to the export's folder).
   fs::path ref = st.reference_table;

@@ -91,7 +91,7 @@ constexpr UnitName kUnitNames[] = {
     {"sigma_sh", "sigma_sh_Pa"}, {"tau_pre", "tau_pre_Pa"},
     {"tau_sh", "tau_sh_Pa"},     {"consolidation_time", "consolidation_time_h"},
     {"consolidation_stress", "consolidation_stress_Pa"}, {"bulk_density", "bulk_density_kg_m3"},
-    {"cell_area", "cell_area_m2"}};
+    {"cell_area", "cell_area_m2"}, {"moisture", "moisture_wt_pct"}};
 
 // Returns the SI name when `name` is a known quantity with a wrong unit suffix: the longest known base that
 // prefixes `name`, followed by a single token (the unit) that is not the SI one.
@@ -239,6 +239,11 @@ Trial read_export(const fs::path& path) {
   if (m.procedure != "time_consolidation")
     if (auto v = take("consolidation_stress_Pa")) m.consolidation_stress_Pa = num(*v, "consolidation_stress_Pa");
   if (auto v = take("bulk_density_kg_m3")) m.bulk_density_kg_m3 = num(*v, "bulk_density_kg_m3");
+  if (auto v = take("moisture_wt_pct")) {
+    m.moisture_wt_pct = num(*v, "moisture_wt_pct");
+    if (!(*m.moisture_wt_pct >= 0.0))
+      throw InputError(file, v->second, "moisture_wt_pct", "moisture content must be >= 0 wt%");
+  }
   if (auto v = take("cell")) m.cell = v->first;
   if (auto v = take("cell_area_m2")) m.cell_area_m2 = num(*v, "cell_area_m2");
   if (auto v = take("synthetic")) {
@@ -251,7 +256,7 @@ Trial read_export(const fs::path& path) {
   if (auto v = take("reference_table")) m.reference_table = v->first;
   static const std::set<std::string> known = {"format", "test_id", "sample", "procedure", "replicate", "sigma_pre_Pa",
                                               "sigma_sh_Pa", "consolidation_time_h", "consolidation_stress_Pa",
-                                              "bulk_density_kg_m3", "cell", "cell_area_m2", "synthetic",
+                                              "bulk_density_kg_m3", "moisture_wt_pct", "cell", "cell_area_m2", "synthetic",
                                               "reference_table"};
   for (const auto& k : key_order)
     if (!known.count(k)) m.extra.emplace_back(k, kv[k].first);
@@ -349,6 +354,7 @@ std::string format_export(const Trial& t) {
   kv("consolidation_time_h", shortest(m.consolidation_time_h));
   if (m.consolidation_stress_Pa) kv("consolidation_stress_Pa", shortest(*m.consolidation_stress_Pa));
   if (m.bulk_density_kg_m3) kv("bulk_density_kg_m3", shortest(*m.bulk_density_kg_m3));
+  if (m.moisture_wt_pct) kv("moisture_wt_pct", shortest(*m.moisture_wt_pct));
   if (!m.cell.empty()) kv("cell", m.cell);
   if (m.cell_area_m2) kv("cell_area_m2", shortest(*m.cell_area_m2));
   if (!m.reference_table.empty()) kv("reference_table", m.reference_table);
@@ -400,7 +406,7 @@ std::vector<PointRow> read_points_table(const fs::path& path) {
   };
   const int c_id = col("locus_id", true), c_t = col("consolidation_time_h", true), c_sp = col("sigma_pre_Pa", true),
             c_tp = col("tau_pre_Pa", true), c_ss = col("sigma_sh_Pa", true), c_ts = col("tau_sh_Pa", true),
-            c_rep = col("replicate", false), c_tid = col("trial_id", false);
+            c_rep = col("replicate", false), c_tid = col("trial_id", false), c_w = col("moisture_wt_pct", false);
   std::vector<PointRow> rows;
   for (++li; li < lines.size(); ++li) {
     const long ln = static_cast<long>(li) + 1;
@@ -424,6 +430,10 @@ std::vector<PointRow> read_points_table(const fs::path& path) {
     if (!(r.sigma_sh_Pa > 0.0)) throw InputError(file, ln, "sigma_sh_Pa", "must be > 0");
     if (c_rep >= 0 && !f[c_rep].empty()) r.replicate = static_cast<int>(parse_long(f[c_rep], file, ln, "replicate"));
     if (c_tid >= 0) r.trial_id = f[c_tid];
+    if (c_w >= 0 && !f[c_w].empty()) {
+      r.moisture_wt_pct = parse_double(f[c_w], file, ln, "moisture_wt_pct");
+      if (!(*r.moisture_wt_pct >= 0.0)) throw InputError(file, ln, "moisture_wt_pct", "moisture content must be >= 0 wt%");
+    }
     rows.push_back(std::move(r));
   }
   if (rows.empty()) throw InputError(file, hl + 1, "locus_id", "points table has no data rows");

@@ -64,6 +64,7 @@ json summary_json(const AnalysisResult& r) {
     json l = {{"locus_id", L.locus_id},
               {"consolidation_time_h", L.consolidation_time_h},
               {"replicate", L.replicate},
+              {"moisture_wt_pct", opt(L.moisture_wt_pct)},
               {"sigma_pre_nominal_Pa", L.sigma_pre_nominal_Pa},
               {"sigma_pre_Pa", opt(L.sigma_pre_Pa)},
               {"tau_pre_Pa", opt(L.tau_pre_Pa)},
@@ -96,6 +97,7 @@ json summary_json(const AnalysisResult& r) {
     for (const auto& [name, st] : g.quantities) qs[name] = st ? stats_json(*st, s.ci_levels) : json(nullptr);
     j["groups"].push_back({{"consolidation_time_h", g.consolidation_time_h},
                            {"sigma_pre_Pa", g.sigma_pre_Pa},
+                           {"moisture_wt_pct", opt(g.moisture_wt_pct)},
                            {"n_replicates", g.locus_ids.size()},
                            {"locus_ids", g.locus_ids},
                            {"quantities", qs},
@@ -106,6 +108,7 @@ json summary_json(const AnalysisResult& r) {
   for (const auto& p : r.shear_points)
     j["shear_points"].push_back({{"consolidation_time_h", p.consolidation_time_h},
                                  {"sigma_pre_Pa", p.sigma_pre_Pa},
+                                 {"moisture_wt_pct", opt(p.moisture_wt_pct)},
                                  {"sigma_sh_Pa", p.sigma_sh_Pa},
                                  {"n", p.tau_sh_Pa.n},
                                  {"tau_sh_Pa", stats_json(p.tau_sh_Pa, s.ci_levels)}});
@@ -130,13 +133,20 @@ void write_results(const fs::path& dir, const AnalysisResult& r, const AnalysisI
     o << summary.dump(2) << "\n";
   }
   {
+    // The moisture_wt_pct column is appended only when some kept point has a moisture content, so results of
+    // data without moisture keep the historical 8 columns (readers find columns by name).
+    bool any_moisture = false;
+    for (const auto& p : r.points) any_moisture = any_moisture || (p.kept() && p.moisture_wt_pct);
     std::ofstream o(dir / "points.csv");
-    o << "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,replicate,trial_id\n";
+    o << "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,replicate,trial_id"
+      << (any_moisture ? ",moisture_wt_pct" : "") << "\n";
     for (const auto& p : r.points) {
       if (!p.kept()) continue;
       o << csv_escape(p.locus_id) << ',' << fmt("%.10g", p.consolidation_time_h) << ',' << csv_num(p.sigma_pre_Pa) << ','
         << csv_num(p.tau_pre_Pa) << ',' << csv_num(p.sigma_sh_Pa) << ',' << csv_num(p.tau_sh_Pa) << ','
-        << (p.replicate > 0 ? std::to_string(p.replicate) : std::string()) << ',' << csv_escape(p.trial_id) << '\n';
+        << (p.replicate > 0 ? std::to_string(p.replicate) : std::string()) << ',' << csv_escape(p.trial_id);
+      if (any_moisture) o << ',' << csv_num(p.moisture_wt_pct);
+      o << '\n';
     }
   }
   {
@@ -172,6 +182,7 @@ void write_results(const fs::path& dir, const AnalysisResult& r, const AnalysisI
       const auto& q = L.q;
       cols["consolidation_time_h"].push_back(L.consolidation_time_h);
       cols["replicate"].push_back(L.replicate);
+      cols["moisture_wt_pct"].push_back(L.moisture_wt_pct.value_or(nan));
       cols["n_points"].push_back(static_cast<double>(L.sigma_sh_Pa.size()));
       cols["sigma_pre_Pa"].push_back(L.sigma_pre_Pa.value_or(nan));
       cols["tau_pre_Pa"].push_back(L.tau_pre_Pa.value_or(nan));
@@ -215,6 +226,7 @@ void write_results(const fs::path& dir, const AnalysisResult& r, const AnalysisI
       h5::set_attr(g, "sigma_sh_Pa", m.sigma_sh_Pa);
       h5::set_attr(g, "consolidation_time_h", m.consolidation_time_h);
       if (m.consolidation_stress_Pa) h5::set_attr(g, "consolidation_stress_Pa", *m.consolidation_stress_Pa);
+      if (m.moisture_wt_pct) h5::set_attr(g, "moisture_wt_pct", *m.moisture_wt_pct);
       h5::set_attr(g, "synthetic", static_cast<std::int64_t>(m.synthetic));
       if (auto it = rec.find(m.test_id); it != rec.end()) {
         const auto& p = *it->second;
@@ -252,16 +264,20 @@ std::string human_summary(const AnalysisResult& r) {
   };
   char line[512];
   o << "groups (mean over replicate loci, " << fmt("%g", 100 * lvl) << " % Student-t CI):\n";
-  std::snprintf(line, sizeof line, "  %6s %9s %3s  %-24s %-26s %-22s %s\n", "t_h", "sigma_pre", "n", "tau_c_Pa",
-                "sigma_c_Pa", "ff_c", "flow class");
+  bool any_moisture = false;  // the moisture column only appears when a group has one
+  for (const auto& g : r.groups) any_moisture = any_moisture || g.moisture_wt_pct.has_value();
+  std::snprintf(line, sizeof line, "  %6s %9s %s%3s  %-24s %-26s %-22s %s\n", "t_h", "sigma_pre",
+                any_moisture ? "    w_wt% " : "", "n", "tau_c_Pa", "sigma_c_Pa", "ff_c", "flow class");
   o << line;
   for (const auto& g : r.groups) {
     auto q = [&](const char* n) -> std::optional<ReplicateStats> {
       auto it = g.quantities.find(n);
       return it == g.quantities.end() ? std::nullopt : it->second;
     };
-    std::snprintf(line, sizeof line, "  %6g %9g %3zu  %-24s %-26s %-22s %s\n", g.consolidation_time_h, g.sigma_pre_Pa,
-                  g.locus_ids.size(), cell(q("tau_c_Pa"), "%.0f").c_str(), cell(q("sigma_c_Pa"), "%.0f").c_str(),
+    char w[32] = "";
+    if (any_moisture) std::snprintf(w, sizeof w, "%9s ", g.moisture_wt_pct ? fmt("%g", *g.moisture_wt_pct).c_str() : "-");
+    std::snprintf(line, sizeof line, "  %6g %9g %s%3zu  %-24s %-26s %-22s %s\n", g.consolidation_time_h, g.sigma_pre_Pa,
+                  w, g.locus_ids.size(), cell(q("tau_c_Pa"), "%.0f").c_str(), cell(q("sigma_c_Pa"), "%.0f").c_str(),
                   cell(q("ff_c"), "%.3g").c_str(), g.flow_class.value_or("-").c_str());
     o << line;
   }

@@ -107,3 +107,59 @@ TEST_F(CompareFixture, CliWritesCsvWithContractColumns) {
 TEST(CompareSummary, RejectsSummaryWithoutShearPoints) {
   EXPECT_THROW(parse_summary(json{{"groups", json::array()}}), std::runtime_error);
 }
+
+// summary.json shear points and groups carry "moisture_wt_pct" (null = not given); read_summary puts it into the
+// condition, and compare matches a point only with the same moisture.
+TEST(CompareSummary, MoistureIsReadAndPartOfTheMatch) {
+  auto with_w = [](json j, json w) {
+    j["moisture_wt_pct"] = w;
+    return j;
+  };
+  json meas = {{"shear_points", {with_w(shear_point(0, 4000, 1600, 1500, 20, 3, nullptr), 2.0),
+                                 with_w(shear_point(0, 4000, 1600, 2500, 20, 3, nullptr), 6.0),
+                                 with_w(shear_point(0, 4000, 1600, 1400, 20, 3, nullptr), nullptr)}},
+               {"groups", {with_w(group(0, 4000, 300, 10), 2.0), with_w(group(0, 4000, 900, 10), 6.0)}}};
+  json model = {{"shear_points", {with_w(shear_point(0, 4000, 1600, 2450, 20, 2, nullptr), 6.0),
+                                  with_w(shear_point(0, 4000, 1600, 1490, 20, 2, nullptr), 2.0)}},
+                {"groups", {with_w(group(0, 4000, 880, 10), 6.0), with_w(group(0, 4000, 310, 10), 2.0)}}};
+  const auto root = tmpdir("moisture");
+  write(root / "meas", meas);
+  write(root / "model", model);
+  const auto m = read_summary(root / "meas");
+  ASSERT_EQ(m.shear_points.size(), 3u);
+  EXPECT_EQ(m.shear_points[0].condition.moisture_wt_pct, std::optional<double>(2.0));
+  EXPECT_EQ(m.shear_points[1].condition.moisture_wt_pct, std::optional<double>(6.0));
+  EXPECT_FALSE(m.shear_points[2].condition.moisture_wt_pct.has_value());
+  ASSERT_FALSE(m.derived.empty());
+  EXPECT_EQ(m.derived.front().moisture_wt_pct, std::optional<double>(2.0));
+  EXPECT_EQ(m.derived.back().moisture_wt_pct, std::optional<double>(6.0));
+  // Older summaries without the key: not given.
+  EXPECT_FALSE(parse_summary(json{{"shear_points", {shear_point(0, 4000, 1600, 1500, 20, 3, nullptr)}}})
+                   .shear_points[0].condition.moisture_wt_pct.has_value());
+
+  const auto c = compare_summaries(m, read_summary(root / "model"));
+  ASSERT_EQ(c.points.size(), 3u);
+  EXPECT_NEAR(*c.points[0].model, 1490.0, 1e-9);  // 2 wt% with 2 wt%, although the 6 wt% model point comes first
+  EXPECT_NEAR(*c.points[1].model, 2450.0, 1e-9);
+  EXPECT_FALSE(c.points[2].model.has_value());    // "not given" matches no moisture level
+  EXPECT_EQ(c.points[0].moisture_wt_pct, std::optional<double>(2.0));
+  EXPECT_EQ(c.points[0].label, "t0h_pre4000Pa_sh1600Pa_w2wt%");
+  const auto tau_c = std::find_if(c.derived.begin(), c.derived.end(),
+                                  [](auto& r) { return r.quantity == "tau_c_Pa" && r.moisture_wt_pct == 6.0; });
+  ASSERT_NE(tau_c, c.derived.end());
+  EXPECT_NEAR(*tau_c->model, 880.0, 1e-9);
+
+  write_comparison(c, root / "out");
+  json j;
+  std::ifstream(root / "out" / "comparison.json") >> j;
+  EXPECT_EQ(j["shear_points"][0]["moisture_wt_pct"].get<double>(), 2.0);
+  EXPECT_TRUE(j["shear_points"][2]["moisture_wt_pct"].is_null());
+  std::ifstream f(root / "out" / "comparison.csv");
+  std::string header, row;
+  std::getline(f, header);
+  EXPECT_TRUE(header.ends_with(",outside_ci80,moisture_wt_pct")) << header;
+  std::getline(f, row);
+  EXPECT_TRUE(row.ends_with(",2")) << row;
+  EXPECT_EQ(row.rfind("t0h_pre4000Pa_sh1600Pa_w2wt%,", 0), 0u) << row;
+  fs::remove_all(root);
+}

@@ -5,6 +5,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <optional>
+#include <set>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -85,4 +88,111 @@ TEST(ReplayPlan, PlanFormatErrorsNameTheKey) {
   ASSERT_EQ(tc.conditions.size(), 8u);
   EXPECT_EQ(tc.conditions[0].consolidation_time_h, 0.5);
   EXPECT_EQ(tc.conditions[0].consolidation_stress_Pa, 8611.0);
+}
+
+TEST(ReplayPlan, SigmaPreListAndMoistureListGiveTheProduct) {
+  const fs::path p = fs::temp_directory_path() / ("rstdem_plan_moisture_" + std::to_string(::getpid()) + ".ini");
+  std::ofstream(p) << "[plan]\nname = wet\nsigma_pre_Pa = 2000 4000\nsigma_sh_Pa = 400 1600 3200\n"
+                      "consolidation_time_h = 0 0.5\nconsolidation_stress_Pa = 8611\nmoisture_wt_pct = 2 6.5\nreplicates = 2\n";
+  const auto plan = pipeline::read_plan(p);
+  // sigma_pre 2000: sigma_sh 400, 1600 (3200 >= 2000 dropped); sigma_pre 4000: all three -> 5 pairs
+  // x 2 moisture x 2 times x 2 replicates.
+  ASSERT_EQ(plan.conditions.size(), 5u * 2 * 2 * 2);
+  std::set<std::string> ids;
+  std::map<std::optional<double>, int> per_moisture;
+  for (const auto& c : plan.conditions) {
+    EXPECT_LT(c.sigma_sh_Pa, c.sigma_pre_Pa) << c.test_id;
+    ASSERT_TRUE(c.moisture_wt_pct.has_value()) << c.test_id;
+    ++per_moisture[c.moisture_wt_pct];
+    EXPECT_TRUE(ids.insert(c.test_id).second) << "duplicate " << c.test_id;
+    EXPECT_EQ(c.consolidation_stress_Pa, c.consolidation_time_h > 0 ? 8611.0 : 0.0);
+  }
+  EXPECT_EQ(per_moisture[2.0], 20);
+  EXPECT_EQ(per_moisture[6.5], 20);
+  // Order: replicate, sigma_pre, moisture, time, sigma_sh.
+  EXPECT_EQ(plan.conditions[0].test_id, "wet_t0h_pre2000Pa_sh400Pa_w2wt_r1");
+  EXPECT_EQ(plan.conditions[1].test_id, "wet_t0h_pre2000Pa_sh1600Pa_w2wt_r1");
+  EXPECT_EQ(plan.conditions[2].test_id, "wet_t0.5h_pre2000Pa_sh400Pa_w2wt_r1");
+  EXPECT_EQ(plan.conditions[4].test_id, "wet_t0h_pre2000Pa_sh400Pa_w6.5wt_r1");
+  EXPECT_EQ(plan.conditions[8].test_id, "wet_t0h_pre4000Pa_sh400Pa_w2wt_r1");
+  EXPECT_EQ(plan.conditions[10].test_id, "wet_t0h_pre4000Pa_sh3200Pa_w2wt_r1");
+  EXPECT_EQ(plan.conditions.back().test_id, "wet_t0.5h_pre4000Pa_sh3200Pa_w6.5wt_r2");
+  EXPECT_EQ(plan.conditions[0].source, p.string());
+
+  // Without moisture_wt_pct nothing changes: no moisture, ids as before.
+  const auto yl = pipeline::read_plan(std::string(RSTDEM_DATA_DIR) + "/plans/thesis-yield-locus.ini");
+  ASSERT_EQ(yl.conditions.size(), 4u);
+  EXPECT_FALSE(yl.conditions[0].moisture_wt_pct.has_value());
+  EXPECT_EQ(yl.conditions[0].test_id, "thesis-yield-locus_t0h_pre4000Pa_sh400Pa_r1");
+  fs::remove(p);
+}
+
+TEST(ReplayPlan, SigmaPreWithoutShearPointAndBadMoistureAreErrors) {
+  const fs::path p = fs::temp_directory_path() / ("rstdem_plan_bad_" + std::to_string(::getpid()) + ".ini");
+  auto message = [&](const std::string& text) -> std::string {
+    std::ofstream(p) << text;
+    try {
+      pipeline::read_plan(p);
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  // 1000 Pa: no sigma_sh below it.
+  std::string m = message("[plan]\nsigma_pre_Pa = 1000 4000\nsigma_sh_Pa = 1600 3200\n");
+  EXPECT_NE(m.find("sigma_pre_Pa"), std::string::npos) << m;
+  EXPECT_NE(m.find("1000"), std::string::npos) << m;
+  // 5000 Pa: below no sigma_pre (would be dropped silently).
+  m = message("[plan]\nsigma_pre_Pa = 2000 4000\nsigma_sh_Pa = 400 5000\n");
+  EXPECT_NE(m.find("sigma_sh_Pa"), std::string::npos) << m;
+  m = message("[plan]\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 400\nmoisture_wt_pct = 2 -1\n");
+  EXPECT_NE(m.find("moisture_wt_pct"), std::string::npos) << m;
+  m = message("[plan]\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 400\nmoisture_wt_pct = wet\n");
+  EXPECT_NE(m.find("moisture_wt_pct"), std::string::npos) << m;
+  m = message("[plan]\nsigma_pre_Pa = 4000 -1\nsigma_sh_Pa = 400\n");
+  EXPECT_NE(m.find("sigma_pre_Pa"), std::string::npos) << m;
+  fs::remove(p);
+}
+
+// Moisture reaches the DEM as a config override and separates the preshear checkpoints (no DEM run here: the
+// liquid-bridge moisture key is not part of this tree's config schema yet).
+TEST(ReplayPlan, MoistureIsAnOverrideAndPartOfTheReplayGroup) {
+  pipeline::ReplayCondition dry, wet, wet2;
+  dry.sigma_pre_Pa = wet.sigma_pre_Pa = wet2.sigma_pre_Pa = 4000;
+  wet.moisture_wt_pct = 6.0;
+  wet2.moisture_wt_pct = 2.5;
+  EXPECT_EQ(pipeline::replay_group_key(dry, false), "pre4000Pa_t0h_rep1");  // unchanged checkpoint names
+  EXPECT_NE(pipeline::replay_group_key(wet, false), pipeline::replay_group_key(dry, false));
+  EXPECT_NE(pipeline::replay_group_key(wet, false), pipeline::replay_group_key(wet2, false));
+  EXPECT_NE(pipeline::replay_group_key(wet, false).find("w6wt"), std::string::npos);
+  const std::vector<std::string> base = {"--material.static_friction", "0.3"};
+  EXPECT_EQ(pipeline::condition_overrides(base, dry), base);
+  const auto ov = pipeline::condition_overrides(base, wet2);
+  ASSERT_EQ(ov.size(), 4u);
+  EXPECT_EQ(ov[2], "--contact.liquid_bridge.moisture_wt_pct");
+  EXPECT_EQ(ov[3], "2.5");
+}
+
+TEST(ReplayPlan, LoadTestsCarriesMoistureFromExports) {
+  const fs::path dir = fs::temp_directory_path() / ("rstdem_replay_exports_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  rst::Trial t;
+  t.meta.test_id = "humid_r1";
+  t.meta.sigma_pre_Pa = 4000;
+  t.meta.sigma_sh_Pa = 1600;
+  t.meta.moisture_wt_pct = 4.0;
+  t.curve.time_s = {0, 1};
+  t.curve.step = {rst::Step::preshear, rst::Step::shear};
+  t.curve.sigma_Pa = {4000, 1600};
+  t.curve.tau_Pa = {3000, 1500};
+  rst::write_export(dir / "humid.csv", t);
+  t.meta.test_id = "plain_r1";
+  t.meta.moisture_wt_pct.reset();
+  rst::write_export(dir / "plain.csv", t);
+  const auto plan = pipeline::load_tests({dir});
+  ASSERT_EQ(plan.conditions.size(), 2u);
+  EXPECT_EQ(plan.conditions[0].test_id, "dem_humid_r1");
+  EXPECT_EQ(plan.conditions[0].moisture_wt_pct, std::optional<double>(4.0));
+  EXPECT_FALSE(plan.conditions[1].moisture_wt_pct.has_value());
+  fs::remove_all(dir);
 }

@@ -44,6 +44,13 @@ TEST(ReportHtml, FullFolderLoadsInChromium) {
   write_analysis(d, inputs);
   write_comparison(d);
   std::ofstream(d / "contour.json") << contour_json().dump();
+  std::ofstream(d / "calibration.json")
+      << R"({"method": "gp", "evaluator": "test model", "n_dem_runs": 12, "effects": ["ageing"], "nrmse_before": 4.2,
+            "nrmse_after": 0.71, "parameters": [{"name": "material.static_friction", "value": 0.31, "std": 0.02, "unit": "-"}]})";
+  std::ofstream(d / "diagnosis.json")
+      << R"({"verdict": "missing_effect", "effect": "ageing", "nrmse_free": 4.2, "nrmse_with_effect": 0.71, "noise_nrmse": 0.58,
+            "n_dem_runs": 30, "ranking": [{"effect": "ageing", "explained_fraction": 0.93, "sentence": "residual grows with storage time"},
+            {"effect": "pull_off", "explained_fraction": 0.1, "sentence": "constant"}], "ties": [], "next_tests": []})";
   write_frames(d / "vtk");
   ASSERT_EQ(run_rstdem("report --in " + d.string() + " --width 800 --height 600", d / "report.log"), 0)
       << slurp(d / "report.log");
@@ -58,16 +65,19 @@ TEST(ReportHtml, FullFolderLoadsInChromium) {
   EXPECT_EQ(imgs, 7u);  // yield loci, flow function, parity, residuals, contour, curves, bed
   for (const char* kind : {"yield-loci", "flow-function", "parity", "residuals", "contour", "curves", "bed"})
     EXPECT_NE(page.find(std::string("data-kind=\"") + kind + "\""), std::string::npos) << kind;
-  for (const char* t : {"class=\"groups\"", "class=\"loci\"", "class=\"qc\"", "class=\"comparison\""})
+  for (const char* t : {"class=\"groups\"", "class=\"loci\"", "class=\"qc\"", "class=\"comparison\"", "class=\"calibration\"",
+                        "class=\"diagnosis\""})
     EXPECT_NE(page.find(t), std::string::npos) << t;
   EXPECT_NE(page.find("time-consolidated tau_sh 1500 Pa &lt; 2000 Pa"), std::string::npos);  // QC reason
   EXPECT_NE(page.find("1 outside the 80 % CI"), std::string::npos);
+  EXPECT_NE(page.find("Verdict: missing_effect (ageing)"), std::string::npos);
+  EXPECT_NE(page.find("Normalised RMSE 4.2 before, 0.71 after (with ageing)"), std::string::npos);
   EXPECT_EQ(page.find("No data yet"), std::string::npos);
 
   const std::string dom = dump_dom(html, d);
   EXPECT_EQ(body_attr(dom, "data-images-loaded"), "all") << dom.substr(0, 2000);
   EXPECT_EQ(body_attr(dom, "data-image-count"), "7");
-  EXPECT_EQ(body_attr(dom, "data-table-count"), "4");
+  EXPECT_EQ(body_attr(dom, "data-table-count"), "6");
 }
 
 TEST(ReportHtml, SaysWhichSectionsHaveNoData) {
@@ -79,7 +89,7 @@ TEST(ReportHtml, SaysWhichSectionsHaveNoData) {
   ASSERT_EQ(run_rstdem("report --in " + d.string() + " --out " + out.string() + " --width 640 --height 480", d / "log"), 0)
       << slurp(d / "log");
   const std::string page = slurp(out);
-  for (const char* what : {"qc.csv", "comparison.csv", "contour.json", "particle frames"})
+  for (const char* what : {"qc.csv", "comparison.csv", "contour.json", "diagnosis.json", "particle frames"})
     EXPECT_NE(page.find(std::string("No data yet: ") + what), std::string::npos) << what;
   EXPECT_NE(page.find("Sections without data yet: Quality control, Model vs measurement"), std::string::npos);
   const std::string dom = dump_dom(out, d);

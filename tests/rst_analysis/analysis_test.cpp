@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "rstdem/common/error.hpp"
 #include "rstdem/common/h5.hpp"
 #include "rstdem/rst_analysis/analysis.hpp"
 #include "rstdem/rst_analysis/synth.hpp"
@@ -174,4 +175,113 @@ TEST(Analysis, StoreHoldsTheTrialCurves) {
   EXPECT_EQ(rstdem::h5::read_doubles(g, "tau_Pa").size(), in.trials[6].curve.size());
   EXPECT_EQ(rstdem::h5::attr_string(g, "status"), "kept");
   EXPECT_DOUBLE_EQ(rstdem::h5::attr_double(g, "consolidation_time_h"), 0.5);
+}
+
+// A dried and a humid sample of the same design: the moisture is a test condition, so the levels must give
+// separate loci, groups and shear points (pooled, the humid sample's cohesion would be averaged into the dried one's).
+TEST(Analysis, MoistureLevelsAreNeverPooled) {
+  auto level = [](double moisture, std::vector<GeneratingLocus> loci, std::uint64_t seed) {
+    SynthSettings s;
+    s.seed = seed;
+    s.replicates = 2;
+    s.defects = false;
+    s.loci = std::move(loci);
+    auto trials = generate_rst_set(s);
+    for (auto& t : trials) {
+      t.meta.moisture_wt_pct = moisture;
+      t.meta.test_id += "_w" + std::to_string(static_cast<int>(moisture));
+    }
+    return trials;
+  };
+  AnalysisInput in;
+  in.trials = level(1, {{0.0, 49.0, 38.9}, {0.5, 2209.0, 41.4}}, 5);
+  const auto humid = level(6, {{0.0, 900.0, 38.9}, {0.5, 3300.0, 41.4}}, 6);
+  in.trials.insert(in.trials.end(), humid.begin(), humid.end());
+  AnalysisSettings st;
+  st.qc.defect_threshold_Pa = 0.0;
+  const auto r = analyse(in, st);
+
+  ASSERT_EQ(r.groups.size(), 4u);  // (0 h, 0.5 h) x (1, 6 wt%)
+  for (const auto& g : r.groups) {
+    ASSERT_TRUE(g.moisture_wt_pct.has_value());
+    EXPECT_EQ(g.locus_ids.size(), 2u);  // the two replicates of one level only
+    for (const auto& id : g.locus_ids)
+      EXPECT_NE(id.find("_w" + std::to_string(static_cast<int>(*g.moisture_wt_pct)) + "wt_"), std::string::npos) << id;
+    const double c = g.quantities.at("tau_c_Pa")->mean;
+    const bool humid_level = *g.moisture_wt_pct == 6.0;
+    const double expected = g.consolidation_time_h == 0.0 ? (humid_level ? 900.0 : 49.0) : (humid_level ? 3300.0 : 2209.0);
+    EXPECT_NEAR(c, expected, 0.1 * expected + 30.0) << "t " << g.consolidation_time_h << " w " << *g.moisture_wt_pct;
+  }
+  ASSERT_EQ(r.loci.size(), 8u);
+  for (const auto& L : r.loci) {
+    ASSERT_TRUE(L.moisture_wt_pct.has_value());
+    if (L.consolidation_time_h > 0)  // sigma_1 of a time locus comes from the t = 0 locus of the same moisture
+      EXPECT_NE(L.sigma_1_source.find("_w" + std::to_string(static_cast<int>(*L.moisture_wt_pct)) + "wt_"), std::string::npos)
+          << L.locus_id << ": " << L.sigma_1_source;
+  }
+  ASSERT_EQ(r.shear_points.size(), 16u);  // 2 times x 4 sigma_sh x 2 moisture levels
+  for (const auto& p : r.shear_points) {
+    ASSERT_TRUE(p.moisture_wt_pct.has_value());
+    EXPECT_EQ(p.tau_sh_Pa.n, 2);
+  }
+  for (const auto& p : r.points) {
+    ASSERT_TRUE(p.moisture_wt_pct.has_value());
+    EXPECT_EQ(*p.moisture_wt_pct, in.trials[p.trial_index].meta.moisture_wt_pct.value());
+  }
+
+  const auto j = summary_json(r);
+  for (const auto& sp : j["shear_points"]) EXPECT_TRUE(sp["moisture_wt_pct"].is_number()) << sp.dump();
+  for (const auto& g : j["groups"]) EXPECT_TRUE(g["moisture_wt_pct"].is_number()) << g.dump();
+  EXPECT_EQ(j["groups"][1]["moisture_wt_pct"].get<double>(), 6.0);  // sorted: (0 h, 1 wt%), (0 h, 6 wt%), ...
+
+  // points.csv carries the moisture and reads back into the same separate groups.
+  const auto out = fs::temp_directory_path() / "rstdem_analysis_test" / "moisture";
+  write_results(out, r, in);
+  std::ifstream pts(out / "points.csv");
+  std::string header;
+  std::getline(pts, header);
+  EXPECT_EQ(header, "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,replicate,trial_id,moisture_wt_pct");
+  const auto back = analyse(load_inputs({out / "points.csv"}), st);
+  ASSERT_EQ(back.groups.size(), 4u);
+  for (std::size_t i = 0; i < back.groups.size(); ++i) {
+    EXPECT_EQ(back.groups[i].moisture_wt_pct, r.groups[i].moisture_wt_pct);
+    EXPECT_NEAR(back.groups[i].quantities.at("tau_c_Pa")->mean, r.groups[i].quantities.at("tau_c_Pa")->mean, 1e-6);
+  }
+}
+
+TEST(Analysis, NoMoistureGivenIsItsOwnLevelAndSerialisesAsNull) {
+  SynthSettings s;
+  s.replicates = 1;
+  s.defects = false;
+  s.loci = {{0.0, 49.0, 38.9}};
+  AnalysisInput in;
+  in.trials = generate_rst_set(s);  // no moisture
+  auto wet = generate_rst_set(s);
+  for (auto& t : wet) t.meta.moisture_wt_pct = 4.0, t.meta.test_id += "_wet";
+  in.trials.insert(in.trials.end(), wet.begin(), wet.end());
+  const auto r = analyse(in, {});
+  ASSERT_EQ(r.groups.size(), 2u);
+  EXPECT_FALSE(r.groups[0].moisture_wt_pct.has_value());  // "not given" sorts first
+  EXPECT_EQ(r.groups[1].moisture_wt_pct, std::optional<double>(4.0));
+  EXPECT_EQ(r.loci[0].locus_id, "t0h_pre4000Pa_r1");       // ids without moisture unchanged
+  EXPECT_EQ(r.loci[1].locus_id, "t0h_pre4000Pa_w4wt_r1");
+  const auto j = summary_json(r);
+  EXPECT_TRUE(j["groups"][0]["moisture_wt_pct"].is_null());
+  EXPECT_TRUE(j["shear_points"][0]["moisture_wt_pct"].is_null());
+  EXPECT_EQ(j["shear_points"].back()["moisture_wt_pct"].get<double>(), 4.0);
+}
+
+TEST(Analysis, PointsTableLocusMixingMoistureIsAnError) {
+  const auto dir = fs::temp_directory_path() / "rstdem_analysis_test";
+  fs::create_directories(dir);
+  const auto table = dir / "points_mixed_moisture.csv";
+  std::ofstream(table) << "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,moisture_wt_pct\n"
+                          "A,0,4000,3000,800,900,2\nA,0,4000,3000,1600,1500,6\n";
+  try {
+    analyse(load_inputs({table}), {});
+    ADD_FAILURE() << "no error";
+  } catch (const rstdem::InputError& e) {
+    EXPECT_EQ(e.line(), 3);
+    EXPECT_EQ(e.field(), "moisture_wt_pct");
+  }
 }

@@ -221,3 +221,62 @@ TEST(InputDetection, ByContent) {
             InputKind::points_table);
   EXPECT_THROW(detect_input_kind(write_tmp("k3.csv", "a,b,c\n1,2,3\n")), rstdem::InputError);
 }
+
+TEST(ExportWriter, MoistureRoundTripsAndIsWrittenOnlyWhenSet) {
+  Trial t;
+  t.meta.test_id = "wet";
+  t.meta.sigma_pre_Pa = 4000;
+  t.meta.sigma_sh_Pa = 800;
+  t.curve.time_s = {0.0, 1.0};
+  t.curve.step = {Step::preshear, Step::shear};
+  t.curve.sigma_Pa = {4000, 800};
+  t.curve.tau_Pa = {3000, 900};
+  EXPECT_EQ(format_export(t).find("moisture"), std::string::npos);  // not set: not written (files stay identical)
+  t.meta.moisture_wt_pct = 4.25;
+  const std::string text = format_export(t);
+  EXPECT_NE(text.find("# moisture_wt_pct = 4.25\n"), std::string::npos) << text;
+  const auto p = fs::temp_directory_path() / "rstdem_io_test" / "moisture_roundtrip.csv";
+  write_export(p, t);
+  const Trial r = read_export(p);
+  ASSERT_TRUE(r.meta.moisture_wt_pct.has_value());
+  EXPECT_DOUBLE_EQ(*r.meta.moisture_wt_pct, 4.25);
+  EXPECT_TRUE(r.meta.extra.empty());  // a known key, not an "extra" one
+  EXPECT_EQ(format_export(r), text);
+  const Trial dry = read_export(write_tmp("moisture_zero.csv", std::string(kHeader) + "# moisture_wt_pct = 0\n"
+                                                                                    "time_s,step,sigma_Pa,tau_Pa\n0,shear,800,1\n"));
+  ASSERT_TRUE(dry.meta.moisture_wt_pct.has_value());
+  EXPECT_EQ(*dry.meta.moisture_wt_pct, 0.0);
+  EXPECT_FALSE(read_export(write_tmp("moisture_absent.csv", std::string(kHeader) + "time_s,step,sigma_Pa,tau_Pa\n0,shear,800,1\n"))
+                   .meta.moisture_wt_pct.has_value());
+}
+
+TEST(ExportParser, MalformedMoistureNamesFileLineAndField) {
+  const std::string rows = "time_s,step,sigma_Pa,tau_Pa\n0,shear,800,1\n";
+  const auto text = error_of(write_tmp("moisture_text.csv", std::string(kHeader) + "# moisture_wt_pct = humid\n" + rows));
+  EXPECT_EQ(text.line, 7);
+  EXPECT_EQ(text.field, "moisture_wt_pct");
+  const auto neg = error_of(write_tmp("moisture_neg.csv", std::string(kHeader) + "# cell = c\n# moisture_wt_pct = -1\n" + rows));
+  EXPECT_EQ(neg.line, 8);
+  EXPECT_EQ(neg.field, "moisture_wt_pct");
+  const auto comma = error_of(write_tmp("moisture_comma.csv", std::string(kHeader) + "# moisture_wt_pct = 4,5\n" + rows));
+  EXPECT_EQ(comma.line, 7);
+  EXPECT_EQ(comma.field, "moisture_wt_pct");
+  const auto unit = error_of(write_tmp("moisture_unit.csv", std::string(kHeader) + "# moisture_pct = 4\n" + rows));
+  EXPECT_EQ(unit.line, 7);
+  EXPECT_EQ(unit.field, "moisture_pct");
+}
+
+TEST(PointsTable, OptionalMoistureColumn) {
+  const auto ok = write_tmp("points_w.csv", "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,moisture_wt_pct\n"
+                                            "A,0,4000,3000,800,900,2\nB,0,4000,3000,800,950,\n");
+  const auto rows = read_points_table(ok);
+  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_TRUE(rows[0].moisture_wt_pct.has_value());
+  EXPECT_EQ(*rows[0].moisture_wt_pct, 2.0);
+  EXPECT_FALSE(rows[1].moisture_wt_pct.has_value());
+  const auto bad = error_of(write_tmp("points_w_bad.csv", "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,moisture_wt_pct\n"
+                                                          "A,0,4000,3000,800,900,2\nA,0,4000,3000,1600,1500,-3\n"),
+                            true);
+  EXPECT_EQ(bad.line, 3);
+  EXPECT_EQ(bad.field, "moisture_wt_pct");
+}

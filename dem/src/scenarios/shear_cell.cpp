@@ -10,6 +10,7 @@
 
 #include "rstdem/common/h5.hpp"
 #include "rstdem/dem/contact/law.hpp"
+#include "rstdem/dem/contact/liquid_bridge.hpp"
 #include "rstdem/dem/generate.hpp"
 
 namespace rstdem::dem::scenarios {
@@ -33,15 +34,25 @@ LawTables<Law> two_material_tables(const Material& m, const WallMaterial& w, con
 }
 
 template <class Normal>
-void set_law_for(Simulation& sim, const DemConfig& c) {
+void set_law_for(Simulation& sim, const DemConfig& c, const std::string& suffix = "") {
   using namespace contact;
   const Material& m = c.model.material;
   if (c.contact.rolling_model == RollingModel::type_c)
     sim.set_law(two_material_tables<ContactLaw<normal::WithAgeing<Normal>, tangential::Mindlin, rolling::TypeC>>(m, c.wall, c.contact),
-                "aged_" + std::string(to_string(c.contact.normal_model)) + "_mindlin_type_c");
+                "aged_" + std::string(to_string(c.contact.normal_model)) + "_mindlin_type_c" + suffix);
   else
     sim.set_law(two_material_tables<ContactLaw<normal::WithAgeing<Normal>, tangential::Mindlin, rolling::None>>(m, c.wall, c.contact),
-                "aged_" + std::string(to_string(c.contact.normal_model)) + "_mindlin");
+                "aged_" + std::string(to_string(c.contact.normal_model)) + "_mindlin" + suffix);
+}
+
+/// Ageing on top of the liquid bridge (WithAgeing<WithLiquidBridge<Normal>>) when [contact] liquid_bridge.* is on;
+/// powder-bar pairs use the wall parameters, so they carry no bridge.
+template <class Normal>
+void set_law_for_normal(Simulation& sim, const DemConfig& c) {
+  if (c.model.material.liquid_bridge.active())
+    set_law_for<contact::normal::WithLiquidBridge<Normal>>(sim, c, "_liquid_bridge");
+  else
+    set_law_for<Normal>(sim, c);
 }
 
 std::int64_t steps_per(double interval_s, double dt_s) {
@@ -87,8 +98,8 @@ ShearCell::ShearCell(const CellConfig& config) : config_(config) {
 }
 
 void ShearCell::set_law_() {
-  if (config_.dem.contact.normal_model == NormalModel::eepa) set_law_for<contact::normal::Eepa>(sim, config_.dem);
-  else set_law_for<contact::normal::Hertz>(sim, config_.dem);
+  if (config_.dem.contact.normal_model == NormalModel::eepa) set_law_for_normal<contact::normal::Eepa>(sim, config_.dem);
+  else set_law_for_normal<contact::normal::Hertz>(sim, config_.dem);
 }
 
 double ShearCell::mean_radius_() const {

@@ -18,6 +18,17 @@ enum class FrictionReference {
   elastic_adhesive,  ///< mu |F_n - f0 + k_adh delta^chi| (Luding 2008; LIGGGHTS tan_luding): friction from the adhesive reference
 };
 
+/// Pendular liquid bridges between particles (INI keys [contact] liquid_bridge.*, contact/liquid_bridge.hpp).
+/// Real-scale values; coarse_grain() scales the surface tension with s. Off unless surface tension AND moisture > 0.
+struct LiquidBridgeMaterial {
+  double surface_tension_N_m = 0.0;    ///< gamma of the liquid; 0 = no bridges
+  double contact_angle_rad = 0.0;      ///< theta, [0, pi/2)
+  double moisture_wt_pct = 0.0;        ///< liquid mass per DRY particle mass, percent (V_liq = w/100 m_p / rho_l)
+  double liquid_density_kg_m3 = 1000.0;
+  double bridges_per_particle = 6.0;   ///< a bridge holds (V_liq,i + V_liq,j) / bridges_per_particle
+  bool active() const { return surface_tension_N_m > 0.0 && moisture_wt_pct > 0.0; }
+};
+
 /// Particle material ([material]); values for the REAL particles, before coarse graining.
 struct Material {
   double density_kg_m3 = 0.0;
@@ -34,6 +45,7 @@ struct Material {
   double surface_energy_J_m2 = 0.0;    ///< EEPA Delta gamma (>= 0), sets k_adh via f_min = 1.5 pi Delta gamma a
   double pull_off_force_N = 0.0;       ///< EEPA constant f0, EDEM sign: negative = attractive
   double tangential_stiffness_multiplier = 1.0;  ///< scales Mindlin S_t = 8 G* a (EDEM EEPA input; 1 = Mindlin)
+  LiquidBridgeMaterial liquid_bridge;  ///< read from [contact] liquid_bridge.* (moisture belongs to the powder)
 
   double youngs_modulus_Pa() const { return 2.0 * shear_modulus_Pa * (1.0 + poisson_ratio); }
 };
@@ -90,6 +102,10 @@ struct PairMaterial {
   double pull_off_force_N = 0.0;
   double tangential_stiffness_multiplier = 1.0;
   FrictionReference friction_reference = FrictionReference::total_normal;
+  // Liquid bridges (contact/liquid_bridge.hpp); all 0 = none (always for particle-wall pairs).
+  double liquid_surface_tension_N_m = 0.0;       ///< gamma (model scale)
+  double liquid_contact_angle_rad = 0.0;         ///< theta
+  double liquid_bridge_volume_coefficient = 0.0; ///< bridge volume V = coefficient * (R_i^3 + R_j^3)
 };
 
 /// Properties of a particle-particle pair of the same material.
@@ -104,8 +120,9 @@ struct CoarseGrained {
 };
 
 /// The coarse-graining rule (Thakur et al. 2016; Mohajeri et al. 2020, contact-models.md §5), applied in one place:
-/// diameters x s, surface energy x s, pull-off force x s^2; moduli, density, Poisson ratio, restitution, friction
-/// (sliding and rolling), lambda_p, n, chi unchanged. See docs/contact-models.md for why friction is NOT scaled.
+/// diameters x s, surface energy x s, pull-off force x s^2, liquid surface tension x s (capillary force ~ R gamma
+/// ~ s^2; bridge volumes ~ s^3 follow from the radii); moduli, density, Poisson ratio, restitution, friction
+/// (sliding and rolling), lambda_p, n, chi, contact angle and moisture content unchanged. See docs/contact-models.md for why friction is NOT scaled.
 CoarseGrained coarse_grain(const Material& real, const ParticleSizes& real_sizes);
 
 /// EDEM / LIGGGHTS Rayleigh time T_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766) (contact-models.md §7).

@@ -25,8 +25,10 @@ std::vector<TestCondition> conditions_of(const std::vector<MeasuredPoint>& pts);
 Eigen::VectorXd measured_means(const std::vector<MeasuredPoint>& pts);
 /// se_i = normalising_std(mean_i, std_i) / sqrt(n_i).
 Eigen::VectorXd standard_errors(const std::vector<MeasuredPoint>& pts);
-/// Replaces each point's std by the pooled replicate std sqrt(sum (n_i-1) s_i^2 / sum (n_i-1)): with n = 3 a
-/// single std is a chi2(2) draw (80 % range 0.3x-1.5x the true value), too noisy to weight individual points.
+/// Replaces each point's std by a pooled replicate std: with n = 3 a single std is a chi2(2) draw (80 % range
+/// 0.3x-1.5x the true value), too noisy to weight individual points. Pooled either as one absolute std
+/// sqrt(sum (n_i-1) s_i^2 / sum (n_i-1)) or as one coefficient of variation (std proportional to the mean),
+/// whichever makes the observed sample variances more likely (maximum likelihood, chi2 model).
 std::vector<MeasuredPoint> with_pooled_std(std::vector<MeasuredPoint> pts);
 
 /// Synthetic measurements from an evaluator (tests, demos): n_rep replicates per condition with Gaussian noise

@@ -1,6 +1,7 @@
 #pragma once
 // Model vs measurement, point by point (issue 6): reads two `rstdem analyse` outputs (docs/results-format.md),
-// matches shear points by (consolidation_time_h, sigma_pre_Pa, sigma_sh_Pa) and groups by (time, sigma_pre),
+// matches shear points by (consolidation_time_h, sigma_pre_Pa, moisture, sigma_sh_Pa) and groups by (time,
+// sigma_pre, moisture) (a moisture "not given" only matches "not given"),
 // and reports residuals, CI coverage and error metrics (definitions: docs/calibration.md, "Compare").
 #include <filesystem>
 #include <map>
@@ -28,12 +29,17 @@ struct MeasuredPoint {
   int n = 1;
   std::optional<Interval> ci80_Pa;
   std::optional<Interval> ci95_Pa;
+  /// Standard deviation of the MODEL at this condition (e.g. the packing scatter of a small DEM cell between
+  /// seeds); added in quadrature to the standard error of the measured mean when weighting a fit
+  /// (calibrate.hpp standard_errors), never to the nrmse, which stays normalised by the measurement alone.
+  double model_std_Pa = 0.0;
 };
 
 /// A derived per-group quantity (tau_c_Pa, phi_lin_deg, sigma_c_Pa, ff_c, ...).
 struct GroupQuantity {
   double consolidation_time_h = 0.0;
   double sigma_pre_Pa = 0.0;
+  std::optional<double> moisture_wt_pct;  ///< the group's moisture (summary.json "moisture_wt_pct"); empty = not given
   std::string quantity;
   std::optional<double> mean, std;
   int n = 0;
@@ -62,6 +68,7 @@ StdFloor default_floor(const std::string& quantity);  // Pa: 1 Pa, deg: 0.1 deg,
 struct PointComparison {
   std::string label;
   double consolidation_time_h = 0, sigma_pre_Pa = 0, sigma_sh_Pa = 0;
+  std::optional<double> moisture_wt_pct;  // of the measured point / group; empty = not given
   std::string quantity = "tau_sh_Pa";  // for derived rows: the quantity name
   double measured = 0.0;
   std::optional<double> measured_std;
@@ -107,7 +114,8 @@ ErrorMetrics metrics(const std::vector<PointComparison>& rows);
 double nrmse(const std::vector<MeasuredPoint>& measured, const std::vector<double>& model);
 
 nlohmann::json to_json(const Comparison& c);
-/// Writes DIR/comparison.json and DIR/comparison.csv (columns: docs/calibration.md).
+/// Writes DIR/comparison.json and DIR/comparison.csv (columns: docs/calibration.md; the last, moisture_wt_pct, is
+/// empty when not given).
 void write_comparison(const Comparison& c, const std::filesystem::path& out_dir, const nlohmann::json& provenance = {});
 
 /// Condition label used in comparison.csv, e.g. "t0.5h_pre4000Pa_sh1600Pa".

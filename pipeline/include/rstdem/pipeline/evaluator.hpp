@@ -89,6 +89,10 @@ class ModelEvaluator {
   virtual std::string description() const = 0;
   /// Values used for keys absent from a ParameterSet (the "current model").
   virtual ParameterSet defaults() const = 0;
+  /// Finite-difference step for sensitivities, in unit-box coordinates of the free parameters. A smooth model
+  /// (the analytic stand-in) takes a small step; a DEM replay is chaotic (any change of a parameter re-draws the
+  /// packing-scale fluctuation), so its sensitivities are secants over a large fraction of the range.
+  virtual double jacobian_step() const { return 1e-4; }
 
   static std::size_t count_groups(const std::vector<TestCondition>& conditions);
 

@@ -32,6 +32,9 @@ struct ReplayCondition {
   double consolidation_time_h = 0.0;
   double consolidation_stress_Pa = 0.0;   ///< 0: none (yield locus)
   int replicate = 1;
+  /// Sample moisture content (wt%); empty = not given (the config's own value). Applied to the DEM as the override
+  /// --contact.liquid_bridge.moisture_wt_pct, and part of the replay group (no shared preshear across levels).
+  std::optional<double> moisture_wt_pct;
   std::string source;                     ///< export file or plan file it came from
 };
 
@@ -40,11 +43,13 @@ struct ReplayPlan {
   std::vector<ReplayCondition> conditions;
 };
 
-/// Test plan INI ([plan] name, sigma_pre_Pa, sigma_sh_Pa = list, consolidation_time_h = list (default 0),
-/// consolidation_stress_Pa (required when a time > 0), replicates); format in docs/replay.md.
+/// Test plan INI ([plan] name, sigma_pre_Pa = list, sigma_sh_Pa = list, consolidation_time_h = list (default 0),
+/// consolidation_stress_Pa (required when a time > 0), moisture_wt_pct = list (optional), replicates); format in
+/// docs/replay.md. Conditions: every (sigma_pre, sigma_sh) pair with sigma_sh < sigma_pre, for every moisture, time
+/// and replicate.
 ReplayPlan read_plan(const std::filesystem::path& path);
 /// Plans and/or measured raw exports (detected by content: a plan has a [plan] section); exports contribute their
-/// sigma_pre, sigma_sh, consolidation time and stress, and their test id (prefixed "dem_").
+/// sigma_pre, sigma_sh, consolidation time and stress, moisture content, and their test id (prefixed "dem_").
 ReplayPlan load_tests(const std::vector<std::filesystem::path>& inputs);
 
 struct ReplayOptions {
@@ -79,6 +84,15 @@ struct ReplayResult {
 /// Replays every condition; see the file comment. Throws dem::scenarios::Interrupted when `interrupt` is raised.
 ReplayResult replay(const std::string& config_path, const std::vector<std::string>& overrides, const ReplayPlan& plan,
                     const ReplayOptions& options);
+
+/// The config override a condition's moisture content becomes (the liquid-bridge model's water content).
+inline constexpr const char* kMoistureOverride = "--contact.liquid_bridge.moisture_wt_pct";
+/// `overrides` plus, when the condition has a moisture content, {kMoistureOverride, value}: the overrides the
+/// scenario config of that condition is loaded with.
+std::vector<std::string> condition_overrides(const std::vector<std::string>& overrides, const ReplayCondition& c);
+/// The replay group of a condition (one fill + preshear checkpoint, work/<key>_presheared.h5): sigma_pre, moisture
+/// (when set), replicate and, when `time_changes_parameters` (consolidation method "after"), the consolidation time.
+std::string replay_group_key(const ReplayCondition& c, bool time_changes_parameters);
 
 /// The analysis settings that match the DEM's own criteria ([procedure] steady/peak keys), used for summary.json.
 rst::AnalysisSettings replay_analysis_settings(const std::string& config_path, const std::vector<std::string>& overrides);

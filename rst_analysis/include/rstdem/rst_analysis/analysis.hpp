@@ -63,6 +63,7 @@ struct PointRecord {
   int replicate = 0;                  ///< 0 = not given
   double sigma_pre_nominal_Pa = 0.0, sigma_sh_nominal_Pa = 0.0;
   std::optional<double> sigma_pre_Pa, tau_pre_Pa, sigma_sh_Pa, tau_sh_Pa, bulk_density_kg_m3;
+  std::optional<double> moisture_wt_pct;  ///< test condition (wt%); empty = not given (its own level)
   std::vector<std::string> exclusions;  ///< empty = kept
   std::vector<std::string> notes;
   bool kept() const { return exclusions.empty(); }
@@ -72,6 +73,7 @@ struct LocusResult {
   std::string locus_id;
   double consolidation_time_h = 0.0, sigma_pre_nominal_Pa = 0.0;
   int replicate = 0;
+  std::optional<double> moisture_wt_pct;  ///< shared by all its points; empty = not given
   std::optional<double> sigma_pre_Pa, tau_pre_Pa, bulk_density_kg_m3;
   std::vector<double> sigma_sh_Pa, tau_sh_Pa;
   std::vector<std::string> trial_ids;
@@ -79,8 +81,11 @@ struct LocusResult {
   LocusQuantities q;
 };
 
+/// Replicate group: (consolidation time, nominal sigma_pre, moisture); trials at different moisture levels (and
+/// "not given") are never pooled.
 struct GroupResult {
   double consolidation_time_h = 0.0, sigma_pre_Pa = 0.0;
+  std::optional<double> moisture_wt_pct;
   std::vector<std::string> locus_ids;
   std::map<std::string, std::optional<ReplicateStats>> quantities;  ///< nullopt: no replicate had a value
   std::optional<std::string> flow_class;
@@ -90,6 +95,7 @@ struct GroupResult {
 struct ShearPointGroup {
   double consolidation_time_h = 0.0, sigma_pre_Pa = 0.0, sigma_sh_Pa = 0.0;
   ReplicateStats tau_sh_Pa;
+  std::optional<double> moisture_wt_pct;
 };
 
 struct AnalysisInput {

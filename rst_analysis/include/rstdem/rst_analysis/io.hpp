@@ -23,9 +23,11 @@ struct PointRow {
   std::string locus_id, trial_id;   ///< trial_id empty when the table has no such column
   double consolidation_time_h = 0.0, sigma_pre_Pa = 0.0, tau_pre_Pa = 0.0, sigma_sh_Pa = 0.0, tau_sh_Pa = 0.0;
   std::optional<int> replicate;
+  std::optional<double> moisture_wt_pct;  ///< optional column moisture_wt_pct; empty cell = not given
   long line = 0;
 };
-/// Columns: locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa[,replicate][,trial_id].
+/// Columns: locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa[,replicate][,trial_id]
+/// [,moisture_wt_pct] (optional columns in any order, found by name).
 std::vector<PointRow> read_points_table(const std::filesystem::path& path);
 
 /// Parameters of the RST-01.pc time-series layout (rst-analysis.md §3): tau = F lo / (li A).

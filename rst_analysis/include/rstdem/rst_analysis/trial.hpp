@@ -24,6 +24,7 @@ struct TrialMetadata {
   double consolidation_time_h = 0.0;         ///< 0 for yield_locus
   std::optional<double> consolidation_stress_Pa;  ///< required for time_consolidation
   std::optional<double> bulk_density_kg_m3;
+  std::optional<double> moisture_wt_pct;     ///< sample moisture content (wt%, >= 0); empty = not given
   std::string cell;                          ///< shear cell description (free text)
   std::optional<double> cell_area_m2;
   bool synthetic = false;

@@ -39,6 +39,9 @@ struct ContactHistory {
   double adhesive_stiffness = 0.0;               ///< EEPA k_adh (N/m^chi) at the current delta_p
   double aged_adhesion_N = 0.0;                  ///< extra pull-off from storage ageing (contact/ageing)
   double aged_time_s = 0.0;                      ///< storage time this contact has been aged for
+  /// Liquid bridge (contact/liquid_bridge.hpp): 0 = none; +V while the solids touch; -V while the bridge spans a
+  /// gap (the sign tells the first touching step after a gap to start a fresh solid contact). |value| in m^3.
+  double liquid_bridge_volume_m3 = 0.0;
 };
 
 /// What a law returns, applied by the engine: +force_on_i to i, -force_on_i to j, torques as given.

@@ -1,0 +1,304 @@
+#include "rstdem/pipeline/dem_evaluator.hpp"
+
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "rstdem/common/ini.hpp"
+#include "rstdem/dem/config.hpp"
+#include "rstdem/dem/scenarios/scenario_config.hpp"
+#include "rstdem/pipeline/replay.hpp"
+#include "rstdem/pipeline/sweep.hpp"
+
+namespace rstdem::pipeline {
+namespace fs = std::filesystem;
+
+namespace {
+// Config keys whose config values form defaults(): the parameters the registry and the default free set use.
+// Any other scenario key can still be passed in a ParameterSet (it is an override like these).
+const std::vector<std::string> kKnownKeys = {
+    "material.static_friction",          "material.surface_energy_J_m2",
+    "material.pull_off_force_N",         "material.plasticity_ratio",
+    "material.rolling_friction",         "consolidation.ageing_gain",
+    "consolidation.ageing_time_constant_h", "contact.liquid_bridge.surface_tension_N_m",
+    "contact.liquid_bridge.contact_angle_deg", "contact.liquid_bridge.moisture_wt_pct"};
+constexpr const char* kMoistureKey = "contact.liquid_bridge.moisture_wt_pct";
+
+std::string shortest(double v) {
+  char b[40];
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
+std::uint64_t fnv1a(const std::string& text, std::uint64_t h = 1469598103934665603ull) {
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+std::string file_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open DEM config " + path);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The schema load_scenario_config reads ([material] ... [consolidation]).
+boost::program_options::options_description full_schema() {
+  boost::program_options::options_description schema;
+  schema.add(dem::dem_options()).add(dem::scenarios::scenario_options());
+  return schema;
+}
+
+// "--a.b", "v", ... -> ordered map (later wins), validating the pairing.
+std::map<std::string, std::string> override_map(const std::vector<std::string>& ov) {
+  std::map<std::string, std::string> m;
+  for (std::size_t i = 0; i < ov.size(); ++i) {
+    if (ov[i].rfind("--", 0) != 0 || i + 1 >= ov.size())
+      throw std::invalid_argument("DEM overrides must be '--section.key VALUE' pairs; got '" + ov[i] + "'");
+    m[ov[i].substr(2)] = ov[i + 1];
+    ++i;
+  }
+  return m;
+}
+}  // namespace
+
+DemReplayEvaluator::DemReplayEvaluator(DemEvaluatorOptions options) : opt_(std::move(options)) {
+  if (opt_.work_dir.empty()) throw std::invalid_argument("DemReplayEvaluator: work_dir is required");
+  // Validates the whole config (InputError with file/line/key) before any run starts.
+  (void)dem::scenarios::load_scenario_config(opt_.config_path, opt_.overrides);
+  const auto schema = full_schema();
+  const auto cfg = ini::Config::load(opt_.config_path, schema, opt_.overrides);
+  for (const auto& k : kKnownKeys) {
+    const auto it = cfg.values().find(k);
+    if (it != cfg.values().end() && !it->second.empty()) defaults_[k] = it->second.as<double>();
+  }
+  rolling_model_ = cfg.get<std::string>("contact.rolling_model");
+  if (defaults_.count(kMoistureKey)) config_moisture_wt_pct_ = defaults_.at(kMoistureKey);
+}
+
+std::string DemReplayEvaluator::description() const {
+  std::string s = "DEM replay of the shear cell (" + opt_.config_path;
+  if (!opt_.overrides.empty()) {
+    s += " with";
+    for (const auto& o : opt_.overrides) s += " " + o;
+  }
+  if (particles_) s += "; " + std::to_string(particles_) + " particles";
+  return s + ")";
+}
+
+ParameterSet DemReplayEvaluator::defaults() const { return defaults_; }
+
+ParameterSpace DemReplayEvaluator::default_free() {
+  // Kalpoe (2024) Table 4.1/4.2: mu 0.1-1.0, surface energy 1-10 J/m2 at model scale (s = 7), i.e. 0.14-1.4 J/m2
+  // real (surface energy scales with s, coarse_grain in dem/src/material.cpp). The surface-energy range is wider
+  // (up to 4 J/m2 real): a free parameter stopped at its bound cannot absorb its share of a misfit, and diagnose
+  // would then credit an effect collinear with it (e.g. pull_off for a missing ageing law).
+  return ParameterSpace({{"material.static_friction", "-", 0.1, 0.9, false},
+                         {"material.surface_energy_J_m2", "J/m2", 0.05, 4.0, false}});
+}
+
+EffectRegistry DemReplayEvaluator::adapt(const EffectRegistry& registry) const {
+  const double ambient = config_moisture_wt_pct_ > 0 ? config_moisture_wt_pct_ : 1.0;
+  // name -> DEM parameters {key, unit, lower, upper, off, on, log}; real-particle values (coarse_grain scales).
+  const std::map<std::string, std::vector<EffectParameter>> table = {
+      // k_age: saturated aged pull-off per unit normal force (contact/ageing.hpp); needs consolidation.method = during
+      {"ageing",
+       {{"consolidation.ageing_gain", "-", 0.0, 1.0, 0.0, 0.3, false},
+        {"consolidation.ageing_time_constant_h", "h", 0.05, 5.0, 0.3, 0.3, true}}},
+      // water-like bridges; the moisture sets the bridge volume (contact/liquid_bridge.hpp)
+      {"liquid_bridge",
+       {{"contact.liquid_bridge.surface_tension_N_m", "N/m", 0.0, 0.3, 0.0, 0.072, false},
+        {"contact.liquid_bridge.contact_angle_deg", "deg", 0.0, 80.0, 20.0, 20.0, false},
+        {kMoistureKey, "wt%", 0.0, 20.0, ambient, ambient, false}}},
+      {"rolling_resistance", {{"material.rolling_friction", "-", 0.0, 0.5, 0.0, 0.2, false}}},
+      {"plasticity", {{"material.plasticity_ratio", "-", 0.0, 0.9, 0.0, 0.5, false}}},
+      // EDEM sign: negative = attractive; -1e-4 N real = -0.005 N at s = 7 (Kalpoe 2024 Table 4.2)
+      {"pull_off", {{"material.pull_off_force_N", "N", -5e-4, 0.0, 0.0, -1e-4, false}}},
+  };
+  const auto schema = full_schema();
+  EffectRegistry out;
+  for (Effect e : registry.effects()) {
+    const auto it = table.find(e.name);
+    if (it != table.end()) e.parameters = it->second;
+    bool known = true;
+    for (const auto& p : e.parameters) known = known && schema.find_nothrow(p.key, false) != nullptr;
+    if (!known) {
+      std::cerr << "[dem] effect '" << e.name << "' is not available in this build of the DEM model (a key of it is "
+                << "not a config key: " << e.parameters.front().key << "); it is left out of the candidates\n";
+      continue;
+    }
+    out.add(std::move(e));
+  }
+  return out;
+}
+
+std::vector<std::string> DemReplayEvaluator::overrides_for(const ParameterSet& full, const TestCondition& group) const {
+  auto m = override_map(opt_.overrides);
+  for (const auto& [k, v] : full) m[k] = shortest(v);
+  // a condition's moisture is applied by replay() itself (ReplayCondition::moisture_wt_pct, condition_overrides)
+  if (group.moisture_wt_pct) m.erase(kMoistureKey);
+  const auto mr = full.find("material.rolling_friction");
+  if (mr != full.end() && mr->second > 0 && rolling_model_ == "none" && !m.count("contact.rolling_model"))
+    m["contact.rolling_model"] = "type_c";
+  std::vector<std::string> ov;
+  for (const auto& [k, v] : m) {
+    ov.push_back("--" + k);
+    ov.push_back(v);
+  }
+  return ov;
+}
+
+std::vector<ReplayPoint> DemReplayEvaluator::replay_points(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
+  ParameterSet full = defaults();
+  for (const auto& [k, v] : p) full[k] = v;
+  return run(full, conditions);
+}
+
+Evaluation DemReplayEvaluator::do_evaluate(const ParameterSet& full, const std::vector<TestCondition>& conditions) {
+  const auto pts = run(full, conditions);
+  Evaluation e;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (!pts[i].tau_sh_Pa)
+      throw std::runtime_error("DEM replay: no tau_sh for " + conditions[i].label() +
+                               (pts[i].failures.empty() ? "" : " (" + pts[i].failures.front() + ")"));
+    e.tau_sh_Pa.push_back(*pts[i].tau_sh_Pa);
+    e.tau_pre_Pa.push_back(pts[i].tau_pre_Pa.value_or(std::nan("")));
+  }
+  return e;
+}
+
+std::vector<ReplayPoint> DemReplayEvaluator::run(const ParameterSet& full, const std::vector<TestCondition>& conditions) {
+  struct Group {
+    std::vector<std::size_t> members;
+    std::vector<std::string> overrides;
+    fs::path dir;
+    ReplayPlan plan;
+    std::exception_ptr error;
+    std::size_t particles = 0;
+    ReplayResult result;
+  };
+  std::vector<Group> groups;
+  std::map<std::string, std::size_t> index;
+  for (std::size_t i = 0; i < conditions.size(); ++i) {
+    const auto key = conditions[i].group_key();
+    auto it = index.find(key);
+    if (it == index.end()) it = index.emplace(key, groups.size()).first, groups.emplace_back();
+    groups[it->second].members.push_back(i);
+  }
+  const std::string config_hash = shortest(double(fnv1a(file_text(opt_.config_path)) >> 11));
+  for (auto& g : groups) {
+    const TestCondition& c0 = conditions[g.members.front()];
+    g.overrides = overrides_for(full, c0);
+    std::vector<TestCondition> members;
+    std::set<std::string> ids;
+    for (auto i : g.members) {
+      const TestCondition& c = conditions[i];
+      members.push_back(c);
+      ReplayCondition rc;
+      rc.test_id = c.label();
+      if (!ids.insert(rc.test_id).second) continue;  // duplicate condition: replayed once, both read it
+      rc.sigma_pre_Pa = c.sigma_pre_Pa;
+      rc.sigma_sh_Pa = c.sigma_sh_Pa;
+      rc.consolidation_time_h = c.consolidation_time_h;
+      rc.consolidation_stress_Pa = c.consolidation_time_h > 0 ? c.storage_stress_Pa : 0.0;
+      rc.moisture_wt_pct = c.moisture_wt_pct;
+      rc.source = "DemReplayEvaluator";
+      g.plan.conditions.push_back(rc);
+    }
+    g.plan.name = "evaluator";
+    std::string text = config_hash + "|";
+    for (const auto& o : g.overrides) text += o + " ";
+    char id[24];
+    std::snprintf(id, sizeof id, "r%016llx", static_cast<unsigned long long>(fnv1a(text + run_id_for({}, members))));
+    g.dir = opt_.work_dir / id;
+  }
+
+  std::mutex log_mutex;
+  auto run_group = [&](Group& g) {
+    try {
+      ReplayOptions ro;
+      ro.out_dir = g.dir;  // finished points are read back, a point in flight resumes from its checkpoint
+      ro.progress = false;
+      ro.write_outputs = false;
+      ro.interrupt = opt_.interrupt;
+      const auto t0 = std::chrono::steady_clock::now();
+      g.result = replay(opt_.config_path, g.overrides, g.plan, ro);
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!g.result.points.empty()) g.particles = g.result.points.front().particles;
+      if (opt_.progress) {
+        std::lock_guard<std::mutex> lk(log_mutex);
+        std::cerr << "[dem] " << g.dir.filename().string() << "  " << g.plan.conditions.size() << " points ("
+                  << conditions[g.members.front()].group_key() << ")  " << std::fixed;
+        std::cerr.precision(1);
+        std::cerr << wall << " s\n";
+        std::cerr.unsetf(std::ios::floatfield);
+      }
+    } catch (...) {
+      g.error = std::current_exception();
+    }
+  };
+  unsigned jobs = opt_.jobs ? opt_.jobs : std::max(1u, std::thread::hardware_concurrency());
+  jobs = std::min<unsigned>(jobs, static_cast<unsigned>(groups.size()));
+  if (jobs <= 1) {
+    for (auto& g : groups) run_group(g);
+  } else {
+    std::atomic<std::size_t> next{0};
+    std::vector<std::thread> pool;
+    for (unsigned t = 0; t < jobs; ++t)
+      pool.emplace_back([&] {
+        for (std::size_t k; (k = next.fetch_add(1)) < groups.size();) run_group(groups[k]);
+      });
+    for (auto& th : pool) th.join();
+  }
+  for (auto& g : groups)
+    if (g.error) std::rethrow_exception(g.error);
+
+  std::vector<ReplayPoint> out(conditions.size());
+  for (auto& g : groups) {
+    particles_ = std::max(particles_, g.particles);
+    std::map<std::string, const ReplayPoint*> by_id;
+    for (const auto& p : g.result.points) by_id[p.condition.test_id] = &p;
+    for (auto i : g.members) {
+      const auto it = by_id.find(conditions[i].label());
+      if (it == by_id.end()) throw std::logic_error("DEM replay " + g.dir.string() + " lacks " + conditions[i].label());
+      out[i] = *it->second;
+    }
+  }
+  return out;
+}
+
+double DemReplayEvaluator::relative_seed_scatter(const ParameterSet& p, const std::vector<TestCondition>& conditions, int seeds) {
+  if (seeds < 2) throw std::invalid_argument("relative_seed_scatter: need >= 2 seeds");
+  std::vector<std::vector<double>> v(conditions.size());
+  for (int s = 1; s <= seeds; ++s) {
+    ParameterSet q = p;
+    q["simulation.seed"] = s;
+    const auto tau = evaluate(q, conditions);
+    for (std::size_t i = 0; i < tau.size(); ++i) v[i].push_back(tau[i]);
+  }
+  double acc = 0;
+  for (const auto& x : v) {
+    double m = 0, ss = 0;
+    for (double y : x) m += y / double(x.size());
+    for (double y : x) ss += (y - m) * (y - m);
+    const double sd = std::sqrt(ss / double(x.size() - 1));
+    acc += m != 0 ? (sd / m) * (sd / m) : 0.0;
+  }
+  return std::sqrt(acc / double(v.size()));
+}
+
+}  // namespace rstdem::pipeline
