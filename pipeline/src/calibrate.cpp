@@ -640,6 +640,12 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
     history.push_back(h);
   };
   const std::size_t n0 = opt.n_initial ? opt.n_initial : 2 * d + 1;
+  if (opt.evaluate_start) {
+    // the caller's starting point (e.g. the fit without an effect, plus the effect at its on-value) as the
+    // first design point: a noisy model rarely finds a narrow optimum from a space-filling design alone
+    const auto u0 = space.to_unit(base);
+    run(Eigen::Map<const Eigen::VectorXd>(u0.data(), Eigen::Index(d)).cwiseMax(0.0).cwiseMin(1.0), "start");
+  }
   for (const auto& h : halton(n0, d, 1)) run(Eigen::Map<const Eigen::VectorXd>(h.data(), Eigen::Index(d)), "initial");
 
   std::vector<GaussianProcess> gps(m);
@@ -671,11 +677,24 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
     const double Phi = 0.5 * std::erfc(-z / std::sqrt(2.0)), phi = std::exp(-0.5 * z * z) / std::sqrt(2 * std::numbers::pi);
     return (fbest - mean) * Phi + sd * phi;
   };
+  // "Best" is judged by the posterior-mean misfit at the evaluated points, not by the observed one (noisy EI,
+  // Picheny et al. 2013 "plug-in"): a chaotic DEM replay has lucky draws, whose observed misfit the GP nugget
+  // smooths out. For a smooth model the nugget is tiny and both choices agree.
+  auto posterior_best = [&]() {
+    std::size_t kb = 0;
+    double fb = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < X.size(); ++k) {
+      double a, b;
+      moments(X[k], a, b);
+      if (a < fb) fb = a, kb = k;
+    }
+    return std::make_pair(kb, fb);
+  };
   const auto candidates = halton(opt.n_candidates, d, 7919);
   std::size_t iter = 0;
   while (ev.n_calls() - calls0 < opt.max_evaluations) {
     fit_gps(opt.seed + 1000 * iter++);
-    const double fbest = *std::min_element(misfit.begin(), misfit.end());
+    const double fbest = posterior_best().second;
     // acquisition: best Halton candidate, polished by Nelder-Mead (negated EI, clamped to the box)
     Eigen::VectorXd ubest;
     double eibest = -1;
@@ -688,7 +707,7 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
     if (-nm.f > eibest) { eibest = -nm.f; ubest = inside(nm.x); }
     if (eibest < opt.ei_tolerance) {
       // exploit: the minimiser of the posterior-mean misfit, started from the best evaluated point
-      const std::size_t kb = std::size_t(std::min_element(misfit.begin(), misfit.end()) - misfit.begin());
+      const std::size_t kb = posterior_best().first;
       auto mm = nelder_mead([&](const Eigen::VectorXd& u) { double a, b; moments(inside(u), a, b); return a; }, X[kb], 0.02, 400);
       const Eigen::VectorXd um = inside(mm.x);
       double dmin = 1e300;
@@ -699,11 +718,11 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
     }
     run(ubest, "expected improvement");
   }
-  const std::size_t kb = std::size_t(std::min_element(misfit.begin(), misfit.end()) - misfit.begin());
+  fit_gps(opt.seed + 999999);
+  const std::size_t kb = posterior_best().first;
   std::vector<double> ub(X[kb].data(), X[kb].data() + d);
   r.params = space.from_unit(ub, base);
   // Jacobian from the surrogate mean (no extra runs): d(m/se)/d(theta) physical units
-  fit_gps(opt.seed + 999999);
   Eigen::MatrixXd J(m, d);
   for (std::size_t j = 0; j < d; ++j) {
     Eigen::VectorXd up = X[kb], dn = X[kb];

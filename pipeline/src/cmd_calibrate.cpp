@@ -95,7 +95,14 @@ int cmd_calibrate(int argc, char** argv) {
       const auto& ep = e.parameters.front();
       ext.push_back({ep.key, ep.unit, std::min(ep.lower, ep.off_value), std::max(ep.upper, ep.off_value), ep.log_scale});
     }
+    // the fit with the effect starts from the fit without it (effect at its on-value), and gets the budget
+    // per dimension of the fit without it
+    for (const auto& q : before.parameters) start[q.name] = q.value;
+    GpCalibrationOptions keep = gpo;
+    gpo.evaluate_start = true;
+    gpo.max_evaluations = (gpo.max_evaluations * ext.size() + m.free.size() - 1) / std::max<std::size_t>(1, m.free.size());
     const auto after = fit(ext, start);
+    gpo = keep;
     result = to_json(after);
     result["effects"] = with;
     result["nrmse_before"] = before.nrmse_after;

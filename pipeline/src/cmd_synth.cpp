@@ -69,15 +69,15 @@ int cmd_synth(int argc, char** argv) {
       "rstdem synth --config C --test PLAN_OR_EXPORT... [--effect NAME=VALUE...] [--noise SD] --out DIR\n"
       "Replays the test design in the DEM with hidden effects on and writes raw exports (one per replicate) that\n"
       "`rstdem analyse DIR` reads like measurements, plus DIR/synth.json (the truth). Replicates share the DEM\n"
-      "replay and differ by the measurement noise: an independent Gaussian offset of the preshear and of the\n"
-      "shear-to-failure segment (so the peak position is kept). `--section.key VALUE` overrides apply to the model.\n"
+      "replay and differ by the measurement noise: independent Gaussian draws d_pre, d_sh scale the preshear and\n"
+      "the shear-to-failure segment by 1 + d/tau (peak position and relative fluctuation kept). `--section.key VALUE` overrides apply to the model.\n"
       "options");
   opts.add_options()("help,h", "this help")("config,c", po::value(&config), "DEM scenario config")(
       "test", po::value(&tests)->multitoken()->composing(), "test plans (docs/replay.md) or exports giving the design")(
       "effect", po::value(&effects)->multitoken()->composing(),
       "NAME=VALUE: registry effect NAME with its amplitude (first parameter) = VALUE, its other parameters at their "
       "on-values; or KEY=VALUE for any config key")(
-      "noise", po::value(&noise_text), "replicate noise: standard deviation in Pa, or a percentage of tau (5%)")(
+      "noise", po::value(&noise_text), "replicate noise: standard deviation of tau_pre and tau_sh in Pa, or a percentage of them (5%)")(
       "replicates", po::value(&replicates), "replicates per condition (default: the plan's, at least 3)")(
       "defects", po::value(&defects), "defect trials: this many time-consolidated trials damaged in the bench transfer "
                                       "(shear segment x 0.3; the thesis' 2000 Pa rule should drop them)")(
@@ -163,10 +163,13 @@ int cmd_synth(int argc, char** argv) {
     for (int r = 1; r <= n_rep; ++r) {
       rst::Trial t = p.trial;
       const double d_pre = noise.sd(*p.tau_pre_Pa) * normal(rng), d_sh = noise.sd(*p.tau_sh_Pa) * normal(rng);
+      // applied as a factor on the segment (1 + d / tau), so the segment's relative fluctuation, on which the
+      // steady-state criterion acts, and the peak position are those of the replay
+      const double f_pre = 1.0 + d_pre / *p.tau_pre_Pa, f_sh = 1.0 + d_sh / *p.tau_sh_Pa;
       for (std::size_t k = 0; k < t.curve.size(); ++k) {
         const rst::Step s = t.curve.step[k];
-        if (s == rst::Step::preshear) t.curve.tau_Pa[k] += d_pre;
-        else if (s == rst::Step::shear) t.curve.tau_Pa[k] += d_sh;
+        if (s == rst::Step::preshear) t.curve.tau_Pa[k] *= f_pre;
+        else if (s == rst::Step::shear) t.curve.tau_Pa[k] *= f_sh;
       }
       t.meta.test_id = "synth_" + design[i].label() + "_r" + std::to_string(r);
       for (char& ch : t.meta.test_id)

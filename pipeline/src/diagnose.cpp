@@ -306,7 +306,10 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
     ParameterSet fitted;
     auto& c = d.ranking[k];
     if (opt.use_gp) {
-      const auto g = calibrate_gp(ev, pts, ext, start, opt.gp);
+      GpCalibrationOptions go = opt.gp;  // from the free-parameter optimum, one more dimension's budget
+      go.evaluate_start = true;
+      go.max_evaluations = (go.max_evaluations * ext.size() + p - 1) / std::max<std::size_t>(1, p);
+      const auto g = calibrate_gp(ev, pts, ext, start, go);
       fitted = g.params;
       c.refit_chi2 = g.chi2;
       c.refit_nrmse = g.nrmse_after;

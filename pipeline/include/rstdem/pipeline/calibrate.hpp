@@ -172,6 +172,8 @@ struct GpCalibrationOptions {
   std::size_t n_candidates = 2048;  // Halton candidates for the acquisition search
   std::uint64_t seed = 1;
   int gp_restarts = 2;
+  /// Evaluate the starting point (the free parameters' values in `base`) before the space-filling design.
+  bool evaluate_start = false;
 };
 /// Sequential Bayesian-optimisation calibration: one GP per measured point on m_i(theta) in the unit cube; the
 /// misfit under the GP is moment-matched to a normal (E = sum (d_i^2 + v_i)/se_i^2, Var = sum (2 v_i^2 + 4 d_i^2 v_i)/se_i^4)
