@@ -4,3 +4,6 @@ file(GLOB_RECURSE RSTDEM_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DI
 add_library(rstdem_dem ${RSTDEM_DEM_SOURCES})
 target_include_directories(rstdem_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(rstdem_dem PUBLIC rstdem_common Eigen3::Eigen Boost::program_options OpenMP::OpenMP_CXX)
+# No FMA contraction (only matters with -march=native / RSTDEM_NATIVE): the threaded force loop rounds each
+# pair's half into a buffer, the serial loop into the sum; both must round the same (docs/dem-engine.md).
+target_compile_options(rstdem_dem PUBLIC -ffp-contract=off)

@@ -208,6 +208,15 @@ void System::read_state(hid_t root) {
   s.pairs.image = h5::read_uint8(cg, "image");
   s.pairs.touching = h5::read_uint8(cg, "touching");
   s.pairs.history = histories(h5::read_doubles(cg, "history"));
+  if (!s.pairs.first.empty()) {
+    const PairList& L = s.pairs;
+    bool ok = L.first.size() == n + 1 && L.first.front() == 0 && static_cast<std::size_t>(L.first.back()) == L.j.size() &&
+              L.image.size() == L.j.size() && L.touching.size() == L.j.size() && L.history.size() == L.j.size();
+    for (std::size_t i = 0; ok && i < n; ++i) ok = L.first[i] <= L.first[i + 1];
+    for (std::size_t k = 0; ok && k < L.j.size(); ++k) ok = L.j[k] >= 0 && static_cast<std::size_t>(L.j[k]) < n;
+    if (!ok) throw std::runtime_error("checkpoint: inconsistent neighbour list");
+    s.pairs.build_incoming();
+  }
   s.wall_contacts.particle = from_i64<std::int32_t>(h5::read_int64(cg, "wall_particle"));
   s.wall_contacts.wall = from_i64<std::int32_t>(h5::read_int64(cg, "wall_index"));
   s.wall_contacts.touching = h5::read_uint8(cg, "wall_touching");

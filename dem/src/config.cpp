@@ -62,7 +62,9 @@ po::options_description dem_options() {
       ("simulation.gravity_m_s2", po::value<double>()->default_value(sim.gravity_m_s2), "gravitational acceleration (along -z)")
       ("simulation.seed", po::value<long>()->default_value(sim.seed), "random seed")
       ("simulation.check_overlap_ratio", po::value<double>()->default_value(sim.check_overlap_ratio),
-       "overlap / radius at which the stiffest branch is linearised for the stability check, (0, 0.5]");
+       "overlap / radius at which the stiffest branch is linearised for the stability check, (0, 0.5]")
+      ("simulation.threads", po::value<int>()->default_value(sim.threads),
+       "OpenMP threads of the DEM engine, >= 1 (bit-identical results for any count; docs/dem-engine.md)");
   all.add(material).add(wall).add(particles).add(contact).add(simulation);
   return all;
 }
@@ -147,6 +149,8 @@ DemConfig read_dem_config(const ini::Config& cfg) {
   sim.gravity_m_s2 = cfg.get<double>("simulation.gravity_m_s2");
   sim.seed = cfg.get<long>("simulation.seed");
   sim.check_overlap_ratio = checked(cfg, "simulation.check_overlap_ratio", [](double v) { return v > 0 && v <= 0.5; }, "must be in (0, 0.5]");
+  sim.threads = cfg.get<int>("simulation.threads");
+  if (sim.threads < 1) cfg.fail("simulation.threads", "value " + std::to_string(sim.threads) + " out of range: must be >= 1");
 
   c.model = coarse_grain(c.material, c.particles);
   const double radius = smallest_model_radius_m(c);

@@ -36,8 +36,8 @@ void Simulation::use_law(const Material& m, const WallMaterial& w, const Contact
 
 void Simulation::prepare_() {
   if (!stepper_) throw std::logic_error("Simulation: no contact law set (use_law / set_law)");
-  if (threads != 1)
-    throw std::invalid_argument("Simulation: the force loop is serial so far; use threads = 1 (docs/dem-engine.md, Threads)");
+  if (threads < 1) throw std::invalid_argument("Simulation: threads must be >= 1, not " + std::to_string(threads));
+  system.threads = threads;
   const double range = stepper_->max_range(system);
   if (range != system.max_interaction_range_m) {
     system.max_interaction_range_m = range;

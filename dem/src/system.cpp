@@ -1,7 +1,10 @@
 // Non-template parts of the DEM step: integration, wrapping, neighbour rebuilds with history carry-over.
 #include "rstdem/dem/system.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -13,6 +16,8 @@
 namespace rstdem::dem {
 
 namespace {
+constexpr std::size_t kParallelIntegrationMin = 4096;  // particles
+
 Mat3 rotation_about_z(double angle_rad) {
   Mat3 r = Mat3::Identity();
   const double c = std::cos(angle_rad), s = std::sin(angle_rad);
@@ -162,6 +167,24 @@ int image_code_search(const Periodicity& P, int t, int sx, int sy, int sz) {
 }
 }  // namespace
 
+// Counting sort of the pair indices by j: ascending k within each j, so ascending owner index i.
+void PairList::build_incoming() {
+  const std::size_t n = first.empty() ? 0 : first.size() - 1;
+  in_first.assign(n + 1, 0);
+  in_split.assign(n, 0);
+  in_slot.resize(j.size());
+  static std::atomic<std::uint64_t> builds{0};  // unique over all lists (the rebuild swaps two of them)
+  generation = ++builds;
+  for (std::int32_t jj : j) ++in_first[static_cast<std::size_t>(jj) + 1];
+  for (std::size_t p = 0; p < n; ++p) in_first[p + 1] += in_first[p];
+  std::vector<std::int32_t> fill(in_first.begin(), in_first.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    in_split[i] = fill[i];  // all pairs of owners < i are placed
+    for (std::int32_t k = first[i]; k < first[i + 1]; ++k)
+      in_slot[static_cast<std::size_t>(k)] = fill[static_cast<std::size_t>(j[static_cast<std::size_t>(k)])]++;
+  }
+}
+
 void System::kick_drift() {
   const double dt = settings.dt_s, h = 0.5 * dt;
   Particles& p = particles;
@@ -178,6 +201,10 @@ void System::kick_drift() {
   const std::uint8_t* __restrict flags = p.flags.data();
   const double g[3] = {settings.gravity_m_s2.x(), settings.gravity_m_s2.y(), settings.gravity_m_s2.z()};
   double max_d2 = 0.0;
+  // Per-particle updates: the same bits with any thread count (max is exact). Small systems stay serial (a
+  // fork/join costs more than the loop).
+  const int T = n >= kParallelIntegrationMin ? threads : 1;
+#pragma omp parallel for num_threads(T) if (T > 1) schedule(static) reduction(max : max_d2)
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
@@ -267,6 +294,8 @@ void System::kick() {
   const double* __restrict inv_m = p.inv_mass_1_kg.data();
   const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
   const std::uint8_t* __restrict flags = p.flags.data();
+  const int T = n >= kParallelIntegrationMin ? threads : 1;
+#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
@@ -514,7 +543,23 @@ void System::rebuild_neighbours() {
   np.first.assign(n + 1, 0);
   np.j.clear();
   np.image.clear();
-  for (std::size_t i = 0; i < n; ++i) {
+  // Threads: contiguous particle ranges into per-thread lists, concatenated in range order (the serial list).
+  const int T = std::max(1, threads);
+  std::vector<std::vector<std::int32_t>> part_j(static_cast<std::size_t>(T - 1));
+  std::vector<std::vector<std::uint8_t>> part_image(static_cast<std::size_t>(T - 1));
+  std::vector<std::size_t> part_begin(static_cast<std::size_t>(T) + 1, n);
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+  const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+  const std::size_t i0 = n * tid / nt, i1 = n * (tid + 1) / nt;
+  part_begin[tid] = i0;
+  std::vector<std::int32_t>& out_j = tid == 0 ? np.j : part_j[tid - 1];
+  std::vector<std::uint8_t>& out_image = tid == 0 ? np.image : part_image[tid - 1];
+  if (tid > 0) {
+    out_j.reserve(pairs.j.size() / nt + 64);
+    out_image.reserve(pairs.j.size() / nt + 64);
+  }
+  for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = p.position_m[i];
     const double ri = p.radius_m[i];
     const std::int64_t idi = p.id[i];
@@ -536,13 +581,21 @@ void System::rebuild_neighbours() {
             if (p.id[j] <= idi) continue;
             const double cut = ri + p.radius_m[j] + max_interaction_range_m + settings.skin_m;
             if ((xi - epos[e]).squaredNorm() >= cut * cut) continue;
-            np.j.push_back(static_cast<std::int32_t>(j));
-            np.image.push_back(ecode[e]);
+            out_j.push_back(static_cast<std::int32_t>(j));
+            out_image.push_back(ecode[e]);
           }
         }
       }
     }
-    np.first[i + 1] = static_cast<std::int32_t>(np.j.size());
+    np.first[i + 1] = static_cast<std::int32_t>(out_j.size());  // relative to the range (thread 0: absolute)
+  }
+  }  // omp parallel
+  for (std::size_t t = 1; t < static_cast<std::size_t>(T); ++t) {
+    if (part_begin[t] >= n || t - 1 >= part_j.size()) break;
+    const auto base = static_cast<std::int32_t>(np.j.size());
+    for (std::size_t i = part_begin[t]; i < part_begin[t + 1]; ++i) np.first[i + 1] += base;
+    np.j.insert(np.j.end(), part_j[t - 1].begin(), part_j[t - 1].end());
+    np.image.insert(np.image.end(), part_image[t - 1].begin(), part_image[t - 1].end());
   }
   np.touching.assign(np.j.size(), 0);
   np.history.assign(np.j.size(), ContactHistory{});
@@ -559,6 +612,7 @@ void System::rebuild_neighbours() {
   std::vector<std::int32_t>& rstart = scratch_i_;
   std::vector<std::int32_t>& ridx = scratch_j_;
   group(rec_owner, rstart, ridx);
+#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (rstart[i] == rstart[i + 1]) continue;
     for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
@@ -573,6 +627,7 @@ void System::rebuild_neighbours() {
     }
   }
   std::swap(pairs, np);
+  pairs.build_incoming();
 
   // 6. Particle-wall candidates and their histories.
   WallList& nw = scratch_.walls;

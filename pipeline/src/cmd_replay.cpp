@@ -29,9 +29,10 @@ int cmd_replay(int argc, char** argv) {
       "test,t", po::value(&tests)->multitoken(), "raw exports, folders of exports, or plan INI files")(
       "out,o", po::value(&out), "output folder")("vtk-every", po::value(&opt.vtk_every_samples)->default_value(0),
                                                  "VTK particle frames every N curve samples (DIR/vtk; 0 = off)")(
-      "quiet,q", "no progress lines");
+      "quiet,q", "no progress lines")(
+      "threads", po::value<int>(), "OpenMP threads of the DEM engine (= --simulation.threads N; default 1, same results)");
   po::variables_map vm;
-  const std::vector<std::string> overrides = ini::parse_tool_command_line(argc, argv, opts, vm);
+  std::vector<std::string> overrides = ini::parse_tool_command_line(argc, argv, opts, vm);
   if (vm.count("help")) {
     std::cout << opts << "\n";
     return 0;
@@ -40,6 +41,14 @@ int cmd_replay(int argc, char** argv) {
   if (config.empty() || tests.empty() || out.empty()) {
     std::cerr << opts << "\nerror: need --config, --test and --out\n";
     return 2;
+  }
+  if (vm.count("threads")) {
+    if (vm["threads"].as<int>() < 1) {
+      std::cerr << "error: --threads must be >= 1\n";
+      return 2;
+    }
+    overrides.push_back("--simulation.threads");
+    overrides.push_back(std::to_string(vm["threads"].as<int>()));
   }
   opt.out_dir = out;
   opt.progress = !vm.count("quiet");

@@ -140,6 +140,15 @@ TEST(ConfigLoading, OutOfRangeValuesNameTheirLine) {
             std::string::npos);
 }
 
+TEST(ConfigLoading, ThreadsDefaultToOneAndMustBePositive) {
+  TempIni f(kValid);
+  EXPECT_EQ(load(f.path).simulation.threads, 1);
+  EXPECT_EQ(load(f.path, {"--simulation.threads", "2"}).simulation.threads, 2);
+  EXPECT_NE(error_of(replace(kValid, "seed = 42", "seed = 42\nthreads = 0")).find("FILE:35: field 'simulation.threads'"),
+            std::string::npos);
+  EXPECT_NE(error_of(kValid, {"--simulation.threads", "-3"}).find("must be >= 1"), std::string::npos);
+}
+
 TEST(ConfigLoading, TimeStepAboveStableLimitIsRefused) {
   const std::string text = replace(kValid, "rayleigh_fraction = 0.1", "rayleigh_fraction = 0.1\ntime_step_s = 1e-4");
   const std::string err = error_of(text);

@@ -83,6 +83,7 @@ bool steady_state(const std::vector<double>& t, const std::vector<double>& tau, 
 
 ShearCell::ShearCell(const CellConfig& config) : config_(config) {
   if (!config_.dem.has_time_step) throw std::invalid_argument("shear cell: [particles] diameters are required (time step)");
+  sim.threads = config_.dem.simulation.threads;
   set_law_();
 }
 

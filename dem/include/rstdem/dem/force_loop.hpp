@@ -2,6 +2,9 @@
 // The contact force loop, a template over the contact law: one instantiation per law combination, every law
 // call inlined (no virtual call per contact). Particle-particle pairs come from the half list (each pair once,
 // Newton's third law applied here); particle-wall pairs from the wall list.
+#include <omp.h>
+
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -21,13 +24,19 @@ struct LawTables {
   std::vector<Params> particle_wall;
 };
 
-// flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per contact).
-template <class Law, bool kRecord>
-[[gnu::flatten]] void compute_forces(System& s, const LawTables<Law>& t) {
+namespace detail {
+
+// Pairs of the particles [i0, i1). Serial (kBuffered = false): i's sum and j's half go straight into f/tq, in
+// the order of the loop. Buffered (threads): i's sum into own_*[i], j's half into pair_*[k]; gather_pairs then
+// adds them per particle in exactly the serial order, so both give the same bits (no FMA contraction: the
+// halves are rounded into the buffer as the serial code rounds them before the subtraction; see CMakeLists).
+// flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per
+// contact); on the worker functions, not on compute_forces, whose OpenMP region is outlined into a new function.
+template <class Law, bool kRecord, bool kBuffered>
+[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, std::size_t i0, std::size_t i1) {
   using contact::PairForce;
   using contact::PairKinematics;
   Particles& P = s.particles;
-  const std::size_t n = P.size();
   const Vec3* __restrict x = P.position_m.data();
   const Vec3* __restrict v = P.velocity_m_s.data();
   const Vec3* __restrict w = P.angular_velocity_rad_s.data();
@@ -36,6 +45,12 @@ template <class Law, bool kRecord>
   const std::int32_t* __restrict mat = P.material.data();
   Vec3* __restrict f = P.force_N.data();
   Vec3* __restrict tq = P.torque_Nm.data();
+  ForceScratch& fs = s.force_scratch;
+  Vec3* __restrict pf_j = fs.pair_force_N.data();
+  Vec3* __restrict pt_j = fs.pair_torque_Nm.data();
+  const std::int32_t* __restrict slot = s.pairs.in_slot.data();
+  Vec3* __restrict own_f = fs.own_force_N.data();
+  Vec3* __restrict own_t = fs.own_torque_Nm.data();
   PairList& L = s.pairs;
   const std::int32_t* __restrict first = L.first.data();
   const std::int32_t* __restrict nj = L.j.data();
@@ -45,18 +60,11 @@ template <class Law, bool kRecord>
   const ImageTransform* images = s.images().data();
   const int M = t.n_materials;
   const typename Law::Params* pp = t.particle_pair.data();
-  const double dt = s.settings.dt_s;
   ContactRecord& rec = s.record;
-  if constexpr (kRecord) {
-    rec.force_on_i_N.assign(L.size(), Vec3::Zero());
-    rec.normal_force_N.assign(L.size(), 0.0);
-    rec.tangential_force_N.assign(L.size(), 0.0);
-    rec.overlap_m.assign(L.size(), 0.0);
-  }
 
   PairKinematics k;
-  k.dt_s = dt;
-  for (std::size_t i = 0; i < n; ++i) {
+  k.dt_s = s.settings.dt_s;
+  for (std::size_t i = i0; i < i1; ++i) {
     const std::int32_t kb = first[i], ke = first[i + 1];
     if (kb == ke) continue;
     const Vec3 xi = x[i], vi = v[i], wi = w[i];
@@ -77,11 +85,21 @@ template <class Law, bool kRecord>
         if (touching[kk]) {
           hist[kk] = ContactHistory{};
           touching[kk] = 0;
+          if constexpr (kBuffered) {
+            pf_j[slot[kk]] = Vec3::Zero();
+            pt_j[slot[kk]] = Vec3::Zero();
+          }
         }
         continue;
       }
       const double dist = std::sqrt(r2);
-      if (!(dist > 0.0)) continue;  // coincident centres: no defined normal (cannot arise from a valid state)
+      if (!(dist > 0.0)) {  // coincident centres: no defined normal (cannot arise from a valid state)
+        if constexpr (kBuffered) {
+          pf_j[slot[kk]] = Vec3::Zero();
+          pt_j[slot[kk]] = Vec3::Zero();
+        }
+        continue;
+      }
       const Vec3 nrm = d * (1.0 / dist);
       Vec3 vj = v[j], wj = w[j];
       if (code && im.rotated) {
@@ -102,12 +120,23 @@ template <class Law, bool kRecord>
       const PairForce pf = Law::compute(prm, k, hist[kk]);
       fi += pf.force_on_i_N;
       ti += pf.torque_on_i_Nm;
-      if (code && im.rotated) {
-        f[j] -= im.rotation.transpose() * pf.force_on_i_N;
-        tq[j] += im.rotation.transpose() * pf.torque_on_j_Nm;
+      if constexpr (kBuffered) {
+        const auto q = static_cast<std::size_t>(slot[kk]);
+        if (code && im.rotated) {
+          pf_j[q] = im.rotation.transpose() * pf.force_on_i_N;
+          pt_j[q] = im.rotation.transpose() * pf.torque_on_j_Nm;
+        } else {
+          pf_j[q] = pf.force_on_i_N;
+          pt_j[q] = pf.torque_on_j_Nm;
+        }
       } else {
-        f[j] -= pf.force_on_i_N;
-        tq[j] += pf.torque_on_j_Nm;
+        if (code && im.rotated) {
+          f[j] -= im.rotation.transpose() * pf.force_on_i_N;
+          tq[j] += im.rotation.transpose() * pf.torque_on_j_Nm;
+        } else {
+          f[j] -= pf.force_on_i_N;
+          tq[j] += pf.torque_on_j_Nm;
+        }
       }
       if constexpr (kRecord) {
         rec.force_on_i_N[kk] = pf.force_on_i_N;
@@ -116,20 +145,75 @@ template <class Law, bool kRecord>
         rec.overlap_m[kk] = k.overlap_m;
       }
     }
-    f[i] += fi;
-    tq[i] += ti;
+    if constexpr (kBuffered) {
+      own_f[i] = fi;
+      own_t[i] = ti;
+    } else {
+      f[i] += fi;
+      tq[i] += ti;
+    }
   }
+}
 
-  // Particle-wall contacts (the wall is body j with infinite radius and mass).
-  WallList& WL = s.wall_contacts;
-  if constexpr (kRecord) {
-    rec.wall_force_on_particle_N.assign(WL.size(), Vec3::Zero());
-    rec.wall_normal_force_N.assign(WL.size(), 0.0);
-    rec.wall_tangential_force_N.assign(WL.size(), 0.0);
-    rec.wall_overlap_m.assign(WL.size(), 0.0);
+// Buffered pairs into f/tq for the particles [p0, p1), in the serial loop's order: halves from owners with a
+// smaller index (ascending k), then the particle's own sum, then halves from owners with a larger index.
+// Slots of pairs out of contact hold +0: x - (+0) == x for every x, and a torque sum that starts at +0 (kick_drift,
+// clear_forces) can never be -0, so adding +0 leaves it unchanged too: the same bits as skipping the pair.
+inline void gather_pairs(System& s, std::size_t p0, std::size_t p1) {
+  const PairList& L = s.pairs;
+  const ForceScratch& fs = s.force_scratch;
+  const std::int32_t* __restrict first = L.first.data();
+  const std::int32_t* __restrict in_first = L.in_first.data();
+  const std::int32_t* __restrict in_split = L.in_split.data();
+  const Vec3* __restrict pf_j = fs.pair_force_N.data();
+  const Vec3* __restrict pt_j = fs.pair_torque_Nm.data();
+  const Vec3* __restrict own_f = fs.own_force_N.data();
+  const Vec3* __restrict own_t = fs.own_torque_Nm.data();
+  Vec3* __restrict f = s.particles.force_N.data();
+  Vec3* __restrict tq = s.particles.torque_Nm.data();
+  for (std::size_t p = p0; p < p1; ++p) {
+    Vec3 fp = f[p], tp = tq[p];
+    auto add = [&](std::int32_t b, std::int32_t e) {
+      for (std::int32_t q = b; q < e; ++q) {
+        fp -= pf_j[q];
+        tp += pt_j[q];
+      }
+    };
+    add(in_first[p], in_split[p]);
+    if (first[p] != first[p + 1]) {
+      fp += own_f[p];
+      tp += own_t[p];
+    }
+    add(in_split[p], in_first[p + 1]);
+    f[p] = fp;
+    tq[p] = tp;
   }
+}
+
+// Particle-wall contacts [c0, c1) (the wall is body j with infinite radius and mass). The particle side goes
+// into f/tq (a chunk holds all contacts of its particles); the reaction on the wall into f/tq of the wall
+// (serial) or into the per-contact buffers, summed per wall in contact order afterwards (threads).
+template <class Law, bool kRecord, bool kBuffered>
+[[gnu::flatten]] void wall_range(System& s, const LawTables<Law>& t, std::size_t c0, std::size_t c1) {
+  using contact::PairForce;
+  using contact::PairKinematics;
+  Particles& P = s.particles;
+  const Vec3* __restrict x = P.position_m.data();
+  const Vec3* __restrict v = P.velocity_m_s.data();
+  const Vec3* __restrict w = P.angular_velocity_rad_s.data();
+  const double* __restrict rad = P.radius_m.data();
+  const double* __restrict mass = P.mass_kg.data();
+  const std::int32_t* __restrict mat = P.material.data();
+  Vec3* __restrict f = P.force_N.data();
+  Vec3* __restrict tq = P.torque_Nm.data();
+  ForceScratch& fs = s.force_scratch;
+  ContactRecord& rec = s.record;
+  WallList& WL = s.wall_contacts;
   const int MW = t.n_wall_materials;
-  for (std::size_t c = 0; c < WL.size(); ++c) {
+  PairKinematics k;
+  k.dt_s = s.settings.dt_s;
+  for (std::size_t c = c0; c < c1; ++c) {
+    if constexpr (kBuffered) fs.wall_used[c] = 0;
     const auto i = static_cast<std::size_t>(WL.particle[c]);
     Wall& wall = s.walls[static_cast<std::size_t>(WL.wall[c])];
     const typename Law::Params& prm = t.particle_wall[static_cast<std::size_t>(mat[i] * MW + wall.material)];
@@ -180,13 +264,109 @@ template <class Law, bool kRecord>
     tq[i] += pf.torque_on_i_Nm;
     // Reaction on the wall: the force at the contact point plus the pure couple (e.g. rolling resistance).
     const Vec3 couple = pf.torque_on_i_Nm - (-ri * nrm).cross(pf.force_on_i_N);
-    wall.force_N -= pf.force_on_i_N;
-    wall.torque_Nm += (contact_point - wall.point_m).cross(-pf.force_on_i_N) - couple;
+    if constexpr (kBuffered) {
+      fs.wall_force_N[c] = pf.force_on_i_N;
+      fs.wall_torque_Nm[c] = (contact_point - wall.point_m).cross(-pf.force_on_i_N) - couple;
+      fs.wall_used[c] = 1;
+    } else {
+      wall.force_N -= pf.force_on_i_N;
+      wall.torque_Nm += (contact_point - wall.point_m).cross(-pf.force_on_i_N) - couple;
+    }
     if constexpr (kRecord) {
       rec.wall_force_on_particle_N[c] = pf.force_on_i_N;
       rec.wall_normal_force_N[c] = pf.normal_force_N;
       rec.wall_tangential_force_N[c] = pf.tangential_force_N;
       rec.wall_overlap_m[c] = k.overlap_m;
+    }
+  }
+}
+
+// Thread chunks: contiguous particle ranges with about equal numbers of half-list entries; wall contacts in
+// equal runs, each boundary moved forward to the next particle (all contacts of a particle in one chunk).
+inline void make_chunks(System& s, int T) {
+  ForceScratch& fs = s.force_scratch;
+  const PairList& L = s.pairs;
+  const std::size_t n = s.particles.size();
+  const auto tn = static_cast<std::size_t>(T);
+  fs.pair_chunk.assign(tn + 1, n);
+  fs.pair_chunk[0] = 0;
+  const std::size_t np = L.size();
+  for (std::size_t c = 1; c < tn; ++c) {
+    const auto target = static_cast<std::int32_t>(np * c / tn);
+    // first particle whose entries start at or after the target
+    fs.pair_chunk[c] = static_cast<std::size_t>(std::lower_bound(L.first.begin(), L.first.end() - 1, target) - L.first.begin());
+    fs.pair_chunk[c] = std::max(fs.pair_chunk[c], fs.pair_chunk[c - 1]);
+  }
+  const WallList& WL = s.wall_contacts;
+  const std::size_t nw = WL.size();
+  fs.wall_chunk.assign(tn + 1, nw);
+  fs.wall_chunk[0] = 0;
+  for (std::size_t c = 1; c < tn; ++c) {
+    std::size_t b = std::max(nw * c / tn, fs.wall_chunk[c - 1]);
+    while (b > 0 && b < nw && WL.particle[b] == WL.particle[b - 1]) ++b;
+    fs.wall_chunk[c] = b;
+  }
+}
+
+}  // namespace detail
+
+template <class Law, bool kRecord>
+void compute_forces(System& s, const LawTables<Law>& t) {
+  const PairList& L = s.pairs;
+  const WallList& WL = s.wall_contacts;
+  const std::size_t n = s.particles.size();
+  ContactRecord& rec = s.record;
+  if constexpr (kRecord) {
+    rec.force_on_i_N.assign(L.size(), Vec3::Zero());
+    rec.normal_force_N.assign(L.size(), 0.0);
+    rec.tangential_force_N.assign(L.size(), 0.0);
+    rec.overlap_m.assign(L.size(), 0.0);
+    rec.wall_force_on_particle_N.assign(WL.size(), Vec3::Zero());
+    rec.wall_normal_force_N.assign(WL.size(), 0.0);
+    rec.wall_tangential_force_N.assign(WL.size(), 0.0);
+    rec.wall_overlap_m.assign(WL.size(), 0.0);
+  }
+  const int T = s.threads;
+  // One thread: the direct loop (the buffered one costs 13 % more on one thread: bench/README.md, "Threads"),
+  // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
+  if (T <= 1) {
+    s.force_scratch.generation = ~std::uint64_t{0};  // the slots are not maintained by the serial loop
+    detail::pair_range<Law, kRecord, false>(s, t, 0, n);
+    detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
+  } else {
+    if (!s.pairs.incoming_valid()) s.pairs.build_incoming();
+    ForceScratch& fs = s.force_scratch;
+    if (fs.generation != L.generation) {  // new list (or serial steps since): all slots "out of contact"
+      fs.pair_force_N.assign(L.size(), Vec3::Zero());
+      fs.pair_torque_Nm.assign(L.size(), Vec3::Zero());
+      fs.generation = L.generation;
+    }
+    fs.own_force_N.resize(n);
+    fs.own_torque_Nm.resize(n);
+    fs.wall_force_N.resize(WL.size());
+    fs.wall_torque_Nm.resize(WL.size());
+    fs.wall_used.resize(WL.size());
+    detail::make_chunks(s, T);
+#pragma omp parallel num_threads(T)
+    {
+      const auto tid = static_cast<std::size_t>(omp_get_thread_num());
+      const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+      // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
+      const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
+      detail::pair_range<Law, kRecord, true>(s, t, fs.pair_chunk[tid], fs.pair_chunk[hi]);
+#pragma omp barrier
+      const std::size_t p0 = n * tid / nt, p1 = n * (tid + 1) / nt;
+      detail::gather_pairs(s, p0, p1);
+      // Wall contacts after all pairs of their particle (the serial order); chunks own whole particles.
+#pragma omp barrier
+      detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi]);
+    }
+    // The walls' reactions in contact order, as the serial loop sums them.
+    for (std::size_t c = 0; c < WL.size(); ++c) {
+      if (!fs.wall_used[c]) continue;
+      Wall& wall = s.walls[static_cast<std::size_t>(WL.wall[c])];
+      wall.force_N -= fs.wall_force_N[c];
+      wall.torque_Nm += fs.wall_torque_Nm[c];
     }
   }
   if constexpr (kRecord) s.record_valid = true;

@@ -72,6 +72,7 @@ struct SimulationOptions {
   double gravity_m_s2 = 9.81;
   long seed = 1;
   double check_overlap_ratio = 0.01;   ///< overlap/radius at which the stiffest branch is linearised for the dt check
+  int threads = 1;                     ///< OpenMP threads of the engine (>= 1; results do not depend on it)
 };
 
 /// Mixed properties of one contact pair (particle-particle or particle-wall), input to the sub-models'

@@ -40,7 +40,8 @@ public:
   TimeSeries series;
   /// Steps on which per-contact forces are recorded (System::record, contacts(), stress); 0 = never.
   std::int64_t record_every_n_steps = 0;
-  /// OpenMP threads for the force loop (1 = serial, bit-reproducible; see docs/dem-engine.md, "Threads").
+  /// OpenMP threads for the force loop and the integration (>= 1; every count gives the same bits as 1, see
+  /// docs/dem-engine.md, "Determinism and threads").
   int threads = 1;
 
   /// Any law with the ContactLaw interface (law.hpp), parameters per material pair.

@@ -124,7 +124,29 @@ struct PairList {
   std::vector<std::uint8_t> image;      ///< index into System::images(); 0 = no periodic image
   std::vector<std::uint8_t> touching;   ///< law was evaluated at the last step (history may be non-zero)
   std::vector<ContactHistory> history;
+  // The transpose, for the threaded force loop (build_incoming after every change of the list): the pairs in
+  // which particle p is j have the slots [in_first[p], in_first[p+1]) in ascending k (in_slot[k]: slot of
+  // pair k); those whose i has a smaller index than p come before in_split[p]. Adding them in slot order
+  // reproduces the serial loop's sums exactly. `generation` changes with every build.
+  std::vector<std::int32_t> in_first, in_split, in_slot;
+  std::uint64_t generation = 0;
   std::size_t size() const { return j.size(); }
+  void build_incoming();
+  bool incoming_valid() const {
+    return !first.empty() && in_first.size() == first.size() && in_slot.size() == j.size();
+  }
+};
+
+/// Per-pair / per-contact buffers of the threaded force loop (force_loop.hpp); not part of the state.
+struct ForceScratch {
+  /// [slot]: what a pair adds to its j (-force, +torque, j's frame), slots in PairList::in_slot order. Zero for
+  /// pairs not in contact: zeroed when the list changes and when a contact ends.
+  std::vector<Vec3> pair_force_N, pair_torque_Nm;
+  std::uint64_t generation = ~std::uint64_t{0};     ///< PairList::generation the slots are valid for
+  std::vector<Vec3> own_force_N, own_torque_Nm;     ///< [i]: sum over i's own half-list entries
+  std::vector<Vec3> wall_force_N, wall_torque_Nm;   ///< [c]: reaction of wall contact c on its wall
+  std::vector<std::uint8_t> wall_used;              ///< [c]: contact c was evaluated this step
+  std::vector<std::size_t> pair_chunk, wall_chunk;  ///< thread t: [chunk[t], chunk[t+1])
 };
 
 /// Particle-wall candidates, sorted by particle index.
@@ -166,6 +188,10 @@ public:
   std::int64_t step = 0;
   std::int64_t rebuild_count = 0;
   bool forces_valid = false;            ///< force/torque arrays hold the forces of the current state
+  /// OpenMP threads of the force loop, integration and list build (set by Simulation::threads; not saved).
+  /// Any count gives bit-identical results (docs/dem-engine.md, "Determinism and threads").
+  int threads = 1;
+  ForceScratch force_scratch;
 
   /// Adds a sphere; mass and inertia from the material's density. Returns its permanent id.
   std::int64_t add_particle(const Vec3& position_m, double radius_m, int material, const Vec3& velocity_m_s = Vec3::Zero(),

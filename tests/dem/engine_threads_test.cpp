@@ -1,0 +1,236 @@
+// Threads: the threaded force loop / integration must give the same bits as one thread (docs/dem-engine.md,
+// "Determinism and threads"): settle + shear with walls, Hertz and EEPA type C, box and sector periodicity,
+// recording steps, checkpoint / resume across thread counts.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <type_traits>
+
+#include <unistd.h>
+
+#include "engine_test_util.hpp"
+
+namespace rstdem::dem {
+namespace {
+
+using test::soft_material;
+
+Material eepa_material() {
+  Material m = soft_material(0.9, 0.5);  // the eepa_type_c shear box's parameters (shear_box.cpp)
+  m.plasticity_ratio = 0.75;
+  m.slope_exponent = 1.5;
+  m.tensile_exponent = 7.7;
+  m.surface_energy_J_m2 = 5.0;
+  m.pull_off_force_N = -0.005;
+  m.rolling_friction = 0.3;
+  m.rolling_damping_ratio = 0.3;
+  return m;
+}
+
+enum class Case { HertzBox, EepaSector };
+
+// A few hundred spheres on a jittered lattice, then settling under gravity, then shear (shear()).
+//  HertzBox: periodic x/y, floor plane (moves in x in the shear), servo lid; Hertz-Mindlin.
+//  EepaSector: quarter annulus (sector periodicity: rotated images), inner + outer cylinder, floor spinning
+//  about z in the shear; EEPA + type C rolling resistance.
+void build(Simulation& sim, Case c) {
+  System& s = sim.system;
+  const bool eepa = c == Case::EepaSector;
+  const Material m = eepa ? eepa_material() : soft_material(0.3, 0.5);
+  WallMaterial w = test::wall_like(m, 0.5, eepa ? 0.9 : 0.3);
+  w.rolling_friction = 0.3;
+  ContactOptions o;
+  if (eepa) {
+    o.normal_model = NormalModel::eepa;
+    o.rolling_model = RollingModel::type_c;
+  }
+  s.materials = {inertia_of(m)};
+  s.settings.dt_s = 1e-5;
+  s.settings.skin_m = 0.3e-3;
+  s.settings.domain_lo = Vec3(-1, -1, -1e-3);
+  s.settings.domain_hi = Vec3(1, 1, 0.1);
+  s.settings.gravity_m_s2 = Vec3(0, 0, -50.0);  // a bed within a few thousand steps
+  PortableRng rng(eepa ? 11 : 7);
+  const double a = 2.15e-3, jitter = 0.05e-3;
+  if (!eepa) {
+    const double L = 8 * a;
+    s.set_box_periodicity({true, true, false}, Vec3::Zero(), Vec3(L, L, 0.1));
+    for (int k = 1; k <= 6; ++k)
+      for (int j = 0; j < 8; ++j)
+        for (int i = 0; i < 8; ++i) {
+          Vec3 x((i + 0.5) * a, (j + 0.5) * a, k * a);
+          for (int d = 0; d < 3; ++d) x[d] += jitter * (2 * rng.uniform() - 1);
+          s.add_particle(x, 1e-3 * (0.9 + 0.15 * rng.uniform()), 0);
+        }
+    s.add_wall(test::plane(Vec3::Zero(), Vec3::UnitZ()));
+    Wall lid = test::plane(Vec3(0, 0, 6.6 * a), -Vec3::UnitZ());
+    lid.servo = true;
+    lid.servo_target_N = 0.05;
+    lid.servo_gain_m_Ns = 5.0;
+    lid.servo_max_speed_m_s = 0.3;
+    s.add_wall(lid);
+  } else {
+    const double r_in = 0.010, r_out = 0.030;
+    s.set_sector_periodicity(Vec3::Zero(), 0.0, std::numbers::pi / 2);
+    for (int k = 1; k <= 4; ++k)
+      for (int j = 0; j < 14; ++j)
+        for (int i = 0; i < 14; ++i) {
+          Vec3 x((i + 0.5) * a, (j + 0.5) * a, k * a);
+          for (int d = 0; d < 3; ++d) x[d] += jitter * (2 * rng.uniform() - 1);
+          const double r = std::hypot(x.x(), x.y()), radius = 1e-3 * (0.9 + 0.15 * rng.uniform());
+          // slight initial overlaps with the cylinders (< 0.05 mm): both walls are in contact from the start
+          if (r - radius < r_in - 0.05e-3 || r + radius > r_out + 0.05e-3 || x.x() <= 0 || x.y() <= 0) continue;
+          s.add_particle(x, radius, 0);
+        }
+    s.add_wall(test::plane(Vec3::Zero(), Vec3::UnitZ()));
+    Wall outer, inner;
+    outer.shape = WallShape::CylinderInside;
+    outer.radius_m = r_out;
+    inner.shape = WallShape::CylinderOutside;
+    inner.radius_m = r_in;
+    s.add_wall(outer);
+    s.add_wall(inner);
+  }
+  sim.use_law(m, w, o);
+  sim.record_every_n_steps = 7;  // recording and non-recording steps
+}
+
+void shear(Simulation& sim, Case c) {
+  Wall& floor = sim.system.walls[0];
+  if (c == Case::HertzBox) floor.velocity_m_s = Vec3(0.05, 0, 0);
+  else floor.angular_velocity_rad_s = Vec3(0, 0, 3.0);
+}
+
+constexpr std::int64_t kSettle = 2500, kShear = 1500;
+
+void run_case(Simulation& sim, Case c, int threads) {
+  build(sim, c);
+  sim.threads = threads;
+  sim.run(kSettle);
+  shear(sim, c);
+  sim.run(kShear);
+}
+
+template <class T>
+void expect_same(const std::vector<T>& a, const std::vector<T>& b, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if constexpr (std::is_same_v<T, Vec3>) {
+      for (int d = 0; d < 3; ++d) {
+        EXPECT_EQ(a[i][d], b[i][d]) << what << "[" << i << "][" << d << "]";
+        if (a[i][d] != b[i][d]) return;  // one message per array
+      }
+    } else {
+      EXPECT_EQ(a[i], b[i]) << what << "[" << i << "]";
+      if (a[i] != b[i]) return;
+    }
+  }
+}
+
+void expect_identical(const Simulation& x, const Simulation& y) {
+  const System &a = x.system, &b = y.system;
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_EQ(a.rebuild_count, b.rebuild_count);
+  expect_same(a.particles.id, b.particles.id, "id");
+  expect_same(a.particles.position_m, b.particles.position_m, "position");
+  expect_same(a.particles.velocity_m_s, b.particles.velocity_m_s, "velocity");
+  expect_same(a.particles.angular_velocity_rad_s, b.particles.angular_velocity_rad_s, "angular velocity");
+  expect_same(a.particles.force_N, b.particles.force_N, "force");
+  expect_same(a.particles.torque_Nm, b.particles.torque_Nm, "torque");
+  ASSERT_EQ(a.walls.size(), b.walls.size());
+  for (std::size_t k = 0; k < a.walls.size(); ++k)
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_EQ(a.walls[k].force_N[d], b.walls[k].force_N[d]) << "wall " << k << " force " << d;
+      EXPECT_EQ(a.walls[k].torque_Nm[d], b.walls[k].torque_Nm[d]) << "wall " << k << " torque " << d;
+      EXPECT_EQ(a.walls[k].point_m[d], b.walls[k].point_m[d]) << "wall " << k << " point " << d;
+    }
+  expect_same(a.pairs.touching, b.pairs.touching, "pair touching");
+  ASSERT_EQ(a.pairs.history.size(), b.pairs.history.size());
+  for (std::size_t k = 0; k < a.pairs.history.size(); ++k) {
+    EXPECT_EQ(a.pairs.history[k].tangential_spring_m[0], b.pairs.history[k].tangential_spring_m[0]) << "history " << k;
+    EXPECT_EQ(a.pairs.history[k].rolling_torque_Nm[2], b.pairs.history[k].rolling_torque_Nm[2]) << "history " << k;
+    EXPECT_EQ(a.pairs.history[k].plastic_overlap_m, b.pairs.history[k].plastic_overlap_m) << "history " << k;
+    if (::testing::Test::HasFailure()) return;
+  }
+  expect_same(x.series.wall_force_N, y.series.wall_force_N, "series wall force");
+  expect_same(x.series.kinetic_energy_J, y.series.kinetic_energy_J, "series kinetic energy");
+}
+
+// The run must really exercise contacts, walls, rebuilds and periodic images, or bit-identity proves nothing.
+void expect_busy(const Simulation& sim, Case c) {
+  const System& s = sim.system;
+  EXPECT_GT(s.particles.size(), 250u);
+  EXPECT_GT(s.rebuild_count, 5);
+  std::size_t touching = 0, imaged = 0;
+  for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+    touching += s.pairs.touching[k];
+    imaged += s.pairs.touching[k] && s.pairs.image[k] != 0;
+  }
+  EXPECT_GT(touching, s.particles.size()) << "a packed bed";
+  EXPECT_GT(imaged, 3u) << "contacts across the periodic boundary";
+  EXPECT_GT(-s.walls[0].force_N.z(), 0.01) << "the floor carries the bed";
+  if (c == Case::HertzBox) EXPECT_GT(s.walls[1].force_N.norm(), 0.0) << "lid in contact";
+  else EXPECT_GT(s.walls[1].force_N.norm() + s.walls[2].force_N.norm(), 0.0) << "cylinders in contact";
+  EXPECT_GT(s.walls[0].torque_Nm.norm(), 0.0);
+}
+
+class EngineThreads : public ::testing::TestWithParam<Case> {};
+
+TEST_P(EngineThreads, TwoThreadsGiveTheBitsOfOne) {
+  const Case c = GetParam();
+  Simulation one, two;
+  one.series.every_n_steps = two.series.every_n_steps = 100;
+  run_case(one, c, 1);
+  run_case(two, c, 2);
+  expect_busy(one, c);
+  expect_identical(one, two);
+  // Recorded per-contact forces of the last recording step (stress, VTK) as well.
+  ASSERT_TRUE(one.system.record_valid && two.system.record_valid);
+  expect_same(one.system.record.force_on_i_N, two.system.record.force_on_i_N, "recorded pair force");
+  expect_same(one.system.record.wall_force_on_particle_N, two.system.record.wall_force_on_particle_N, "recorded wall force");
+  expect_same(one.particle_stress_Pa(), two.particle_stress_Pa(), "particle stress");
+}
+
+TEST_P(EngineThreads, CheckpointResumeAcrossThreadCounts) {
+  const Case c = GetParam();
+  Simulation ref;
+  run_case(ref, c, 1);
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("rstdem_threads_" + std::to_string(static_cast<int>(c)) + "_" + std::to_string(::getpid()) + ".h5");
+  // 3 threads (uneven chunks) only for the second half: oversubscribed barriers are slow on a loaded machine.
+  for (int pair : {0, 1}) {
+    const int before = pair == 0 ? 2 : 1, after = pair == 0 ? 1 : 3;
+    SCOPED_TRACE("threads " + std::to_string(before) + " then resumed with " + std::to_string(after));
+    Simulation a;
+    build(a, c);
+    a.threads = before;
+    a.run(kSettle);
+    shear(a, c);
+    a.run(kShear / 2);
+    a.save_checkpoint(path);
+    Simulation b;
+    build(b, c);  // law and settings; the state comes from the checkpoint
+    b.load_checkpoint(path);
+    b.threads = after;
+    b.run(kShear - kShear / 2);
+    expect_identical(ref, b);
+  }
+  std::filesystem::remove(path);
+}
+
+INSTANTIATE_TEST_SUITE_P(Laws, EngineThreads, ::testing::Values(Case::HertzBox, Case::EepaSector),
+                         [](const ::testing::TestParamInfo<Case>& i) {
+                           return std::string(i.param == Case::HertzBox ? "HertzBox" : "EepaSector");
+                         });
+
+TEST(EngineThreadsConfig, ZeroThreadsIsAnError) {
+  Simulation sim;
+  build(sim, Case::HertzBox);
+  sim.threads = 0;
+  EXPECT_THROW(sim.run(1), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rstdem::dem
