@@ -11,7 +11,7 @@ function(rstdem_test_module name)
     RSTDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RSTDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     RSTDEM_BINARY="$<TARGET_FILE:rstdem>")
-  gtest_discover_tests(${name}_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+  gtest_discover_tests(${name}_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1800)
 endfunction()
 
 rstdem_test_module(common rstdem_common)

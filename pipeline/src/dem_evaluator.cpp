@@ -121,7 +121,7 @@ EffectRegistry DemReplayEvaluator::adapt(const EffectRegistry& registry) const {
         {"consolidation.ageing_time_constant_h", "h", 0.05, 5.0, 0.3, 0.3, true}}},
       // water-like bridges; the moisture sets the bridge volume (contact/liquid_bridge.hpp)
       {"liquid_bridge",
-       {{"contact.liquid_bridge.surface_tension_N_m", "N/m", 0.0, 0.3, 0.0, 0.072, false},
+       {{"contact.liquid_bridge.surface_tension_N_m", "N/m", 0.0, 0.6, 0.0, 0.072, false},
         {"contact.liquid_bridge.contact_angle_deg", "deg", 0.0, 80.0, 20.0, 20.0, false},
         {kMoistureKey, "wt%", 0.0, 20.0, ambient, ambient, false}}},
       {"rolling_resistance", {{"material.rolling_friction", "-", 0.0, 0.5, 0.0, 0.2, false}}},

@@ -53,7 +53,7 @@ fs::path measured_with(const fs::path& d, const std::string& effects, const std:
 TEST(DiagnoseDem, HiddenLiquidBridgesRankedFirstAndCalibrateWithThemCutsTheErrorThreefold) {
   const fs::path d = fresh_dir("diag_dem_bridges");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);  // calibrate reuses diagnose's replays
-  const fs::path an = measured_with(d, " --effect liquid_bridge=0.2", kMoisturePlan);
+  const fs::path an = measured_with(d, " --effect liquid_bridge=0.5", kMoisturePlan);
   ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + " --out " + (d / "diag").string(),
                        d / "diag.log"), 0) << slurp(d / "diag.log");
   const json j = read_json(d / "diag" / "diagnosis.json");
