@@ -16,6 +16,7 @@
 #include <boost/program_options.hpp>
 #include <nlohmann/json.hpp>
 
+#include "rstdem/common/text.hpp"
 #include "rstdem/common/ini.hpp"
 #include "rstdem/pipeline/replay.hpp"
 #include "rstdem/pipeline/sweep.hpp"
@@ -34,11 +35,7 @@ std::string file_fingerprint(const std::string& path) {
   if (!in) throw std::runtime_error("cannot open " + path);
   std::ostringstream ss;
   ss << in.rdbuf();
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : ss.str()) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
+  const std::uint64_t h = fnv1a_64(ss.str());
   char b[24];
   std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
   return path + "#" + b;
@@ -51,12 +48,6 @@ bool launched_by_mpi() {
   return false;
 }
 
-// Shortest text that reads back to the same double (0.2, not 0.20000000000000001): exact and readable.
-std::string shortest(double v) {
-  char b[40];
-  const auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
-}
 
 // Replay conditions -> evaluator conditions (replicates collapse: the analytic stand-in is deterministic).
 std::vector<TestCondition> to_conditions(const ReplayPlan& plan, bool collapse_replicates) {
@@ -80,7 +71,7 @@ SweepTask dem_task(const std::string& config, const std::vector<std::string>& ba
     std::vector<std::string> ov = base_overrides;
     for (const auto& [k, v] : spec.parameters) {
       ov.push_back("--" + k);
-      ov.push_back(shortest(v));
+      ov.push_back(shortest_number(v));
     }
     ReplayOptions opt;
     opt.out_dir = work_dir / spec.run_id;  // the replay's own checkpoints resume a run that was in flight

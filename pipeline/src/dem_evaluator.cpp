@@ -1,3 +1,4 @@
+#include "rstdem/common/text.hpp"
 #include "rstdem/pipeline/dem_evaluator.hpp"
 
 #include <charconv>
@@ -34,19 +35,7 @@ const std::vector<std::string> kKnownKeys = {
     "contact.liquid_bridge.contact_angle_deg", "contact.liquid_bridge.moisture_wt_pct"};
 constexpr const char* kMoistureKey = "contact.liquid_bridge.moisture_wt_pct";
 
-std::string shortest(double v) {
-  char b[40];
-  const auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
-}
 
-std::uint64_t fnv1a(const std::string& text, std::uint64_t h = 1469598103934665603ull) {
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
 
 std::string file_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -148,7 +137,7 @@ EffectRegistry DemReplayEvaluator::adapt(const EffectRegistry& registry) const {
 
 std::vector<std::string> DemReplayEvaluator::overrides_for(const ParameterSet& full, const TestCondition& group) const {
   auto m = override_map(opt_.overrides);
-  for (const auto& [k, v] : full) m[k] = shortest(v);
+  for (const auto& [k, v] : full) m[k] = shortest_number(v);
   // a condition's moisture is applied by replay() itself (ReplayCondition::moisture_wt_pct, condition_overrides)
   if (group.moisture_wt_pct) m.erase(kMoistureKey);
   const auto mr = full.find("material.rolling_friction");
@@ -199,7 +188,7 @@ std::vector<ReplayPoint> DemReplayEvaluator::run(const ParameterSet& full, const
     if (it == index.end()) it = index.emplace(key, groups.size()).first, groups.emplace_back();
     groups[it->second].members.push_back(i);
   }
-  const std::string config_hash = shortest(double(fnv1a(file_text(opt_.config_path)) >> 11));
+  const std::string config_hash = shortest_number(double(fnv1a_64(file_text(opt_.config_path)) >> 11));
   for (auto& g : groups) {
     const TestCondition& c0 = conditions[g.members.front()];
     g.overrides = overrides_for(full, c0);
@@ -223,7 +212,7 @@ std::vector<ReplayPoint> DemReplayEvaluator::run(const ParameterSet& full, const
     std::string text = config_hash + "|";
     for (const auto& o : g.overrides) text += o + " ";
     char id[24];
-    std::snprintf(id, sizeof id, "r%016llx", static_cast<unsigned long long>(fnv1a(text + run_id_for({}, members))));
+    std::snprintf(id, sizeof id, "r%016llx", static_cast<unsigned long long>(fnv1a_64(text + run_id_for({}, members))));
     g.dir = opt_.work_dir / id;
   }
 

@@ -1,4 +1,5 @@
 // Sweep runner (sweep.hpp, docs/sweep.md).
+#include "rstdem/common/text.hpp"
 #include "rstdem/pipeline/sweep.hpp"
 
 #include <mpi.h>
@@ -37,12 +38,6 @@ constexpr const char* kFormat = "rstdem-sweep-1";
 const std::set<std::string> kReserved = {"status", "error", "wall_time_s"};
 constexpr const char* kConditionsDataset = "conditions";
 
-// Shortest text that reads back to the same double (0.2, not 0.20000000000000001): exact and readable.
-std::string shortest(double v) {
-  char b[40];
-  const auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
-}
 
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\r\n");
@@ -476,14 +471,10 @@ const char* to_string(RunStatus s) { return s == RunStatus::ok ? "ok" : "failed"
 
 std::string run_id_for(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
   std::string text;
-  for (const auto& [k, v] : p) text += k + "=" + shortest(v) + ";";
+  for (const auto& [k, v] : p) text += k + "=" + shortest_number(v) + ";";
   text += "|";
   for (const auto& c : conditions) text += c.label() + "@" + c.group_key() + ";";
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64
-  for (unsigned char ch : text) {
-    h ^= ch;
-    h *= 1099511628211ull;
-  }
+  const std::uint64_t h = fnv1a_64(text);
   char b[24];
   std::snprintf(b, sizeof b, "p%016llx", static_cast<unsigned long long>(h));
   return b;
@@ -702,13 +693,13 @@ void write_sweep_csv(const SweepPlan& plan, const SweepSummary& summary, const f
       out << id << "," << (it == summary.results.end() ? "pending" : to_string(it->second.status));
       for (const auto& k : keys) {
         const auto p = spec->parameters.find(k);
-        out << "," << (p == spec->parameters.end() ? "" : shortest(p->second));
+        out << "," << (p == spec->parameters.end() ? "" : shortest_number(p->second));
       }
       for (const auto& k : outputs) {
         out << ",";
         if (it == summary.results.end()) continue;
         const auto o = it->second.outputs.find(k);
-        if (o != it->second.outputs.end()) out << shortest(o->second);
+        if (o != it->second.outputs.end()) out << shortest_number(o->second);
       }
       std::string err = it == summary.results.end() ? "" : it->second.error;
       for (char& c : err)
