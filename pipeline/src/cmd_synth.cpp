@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rstdem/common/ini.hpp"
+#include "rstdem/common/text.hpp"
 #include "rstdem/pipeline/dem_evaluator.hpp"
 #include "rstdem/pipeline/replay.hpp"
 #include "rstdem/rst_analysis/io.hpp"
@@ -46,16 +47,12 @@ NoiseSpec parse_noise(const std::string& s) {
   return n;
 }
 
-double normal(std::mt19937_64& rng) {
-  // Box-Muller on the raw 64-bit stream: portable (std::normal_distribution is implementation-defined)
+// Box-Muller on the raw 64-bit stream, kept separate from design.hpp standard_normal (which uses 1 - u): the
+// DiagnoseDem tests are tuned on this draw sequence; with the other one the no-effect case ends "unexplained"
+// (chi2 17.7 vs 9.5, see the issue note), so switching must wait until that test is robust to the draw.
+double synth_normal(std::mt19937_64& rng) {
   const double u1 = (double(rng() >> 11) + 0.5) * 0x1.0p-53, u2 = double(rng() >> 11) * 0x1.0p-53;
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-}
-
-std::string fmt(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
 }
 }  // namespace
 
@@ -162,7 +159,7 @@ int cmd_synth(int argc, char** argv) {
                                (p.failures.empty() ? std::string("?") : p.failures.front()) + ")");
     for (int r = 1; r <= n_rep; ++r) {
       rst::Trial t = p.trial;
-      const double d_pre = noise.sd(*p.tau_pre_Pa) * normal(rng), d_sh = noise.sd(*p.tau_sh_Pa) * normal(rng);
+      const double d_pre = noise.sd(*p.tau_pre_Pa) * synth_normal(rng), d_sh = noise.sd(*p.tau_sh_Pa) * synth_normal(rng);
       // applied as a factor on the segment (1 + d / tau), so the segment's relative fluctuation, on which the
       // steady-state criterion acts, and the peak position are those of the replay
       const double f_pre = 1.0 + d_pre / *p.tau_pre_Pa, f_sh = 1.0 + d_sh / *p.tau_sh_Pa;
@@ -232,9 +229,9 @@ int cmd_synth(int argc, char** argv) {
     threshold = 0.6 * lowest;
   }
   std::vector<std::string> args = {"--steady-window", std::to_string(as.steady.window_samples), "--steady-max-rel-std",
-                                   fmt(as.steady.max_rel_std), "--steady-max-rel-drift", fmt(as.steady.max_rel_drift),
+                                   shortest_number(as.steady.max_rel_std), "--steady-max-rel-drift", shortest_number(as.steady.max_rel_drift),
                                    "--peak-smoothing", std::to_string(as.peak.smoothing_samples), "--peak-min-drop",
-                                   fmt(as.peak.min_drop_fraction), "--defect-threshold-Pa", fmt(threshold)};
+                                   shortest_number(as.peak.min_drop_fraction), "--defect-threshold-Pa", shortest_number(threshold)};
   j["analyse_args"] = args;
   std::ofstream(fs::path(out) / "synth.json") << std::setw(2) << j << "\n";
   std::cout << "wrote " << trials.size() << " exports (" << defects << " defect) and synth.json to " << out

@@ -32,7 +32,7 @@ struct DemEvaluatorOptions {
   bool progress = true;                    ///< one line per finished replay on stderr
   const std::atomic<bool>* interrupt = nullptr;
   /// Secant step of sensitivities in the unit box (ModelEvaluator::jacobian_step): large, because the replay is
-  /// chaotic at packing scale (measured: mu 0.24 -> 0.2401 moves tau_sh by up to 10 % in fast.ini).
+  /// chaotic at packing scale (measured: mu 0.24 -> 0.2401 moves tau_sh by up to 13 % in fast.ini).
   double jacobian_step = 0.25;
 };
 
