@@ -66,6 +66,7 @@ int cmd_calibrate(int argc, char** argv) {
   }
   if (measured.empty() || out.empty() || margs.model.empty()) throw std::invalid_argument("need --measured, --model and --out (see --help)");
   auto m = load_model(margs, overrides, out);
+  if (method == "lm") cli::require_smooth_model(m, margs, "--method lm");
   const auto summary = read_summary(measured);
   auto pts = with_pooled_std(summary.shear_points);
   std::cout << "model: " << m.label << "\n";
@@ -241,6 +242,7 @@ int cmd_diagnose(int argc, char** argv) {
   auto m = load_model(margs, overrides, out);
   if (calibrator.empty()) calibrator = m.dem ? "gp" : "lm";
   if (calibrator != "lm" && calibrator != "gp") throw std::runtime_error("--calibrator: lm | gp");
+  if (calibrator == "lm") cli::require_smooth_model(m, margs, "--calibrator lm");
   DiagnoseOptions opt;
   opt.use_gp = calibrator == "gp";
   opt.gp.max_evaluations = m.gp_budget;
@@ -254,6 +256,16 @@ int cmd_diagnose(int argc, char** argv) {
   json j = to_json(d);
   j["evaluator"] = m.label;
   j["model_scatter_rel"] = scatter;
+  // each proposed test as a plan file: `rstdem synth|replay --test` runs it, a lab can measure it
+  for (std::size_t k = 0; k < d.next_tests.size(); ++k) {
+    const std::string name = "next_test_" + std::to_string(k + 1);
+    const auto text = plan_text(d.next_tests[k].conditions, name);
+    if (!text) continue;
+    const auto path = std::filesystem::path(out) / "next-tests" / (name + ".ini");
+    std::filesystem::create_directories(path.parent_path());
+    std::ofstream(path) << "# proposed by rstdem diagnose: " << d.next_tests[k].sentence << "\n" << *text;
+    j["next_tests"][k]["plan"] = path.string();
+  }
   write_json(std::filesystem::path(out) / "diagnosis.json", j);
   return 0;
 }

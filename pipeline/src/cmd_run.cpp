@@ -52,7 +52,7 @@ po::options_description run_schema() {
       "run.model_overrides", po::value<std::string>()->default_value(""), "`--section.key VALUE` for every replay")(
       "run.tests", po::value<std::string>()->default_value(""),
       "plans replayed for the comparison and the report (default: the measured exports)")(
-      "run.calibration", po::value<std::string>()->default_value("gp"), "gp | lm | none")(
+      "run.calibration", po::value<std::string>()->default_value("gp"), "gp | lm (least squares, forced through the DEM: --force-lm) | none")(
       "run.free", po::value<std::string>()->default_value(""), "free parameters KEY:LOWER:UPPER[:log] (space separated)")(
       "run.budget", po::value<int>()->default_value(0), "GP evaluations per fit (0: model default)")(
       "run.model_seeds", po::value<int>()->default_value(-1), "seeds for the model's packing scatter (-1: default)")(
@@ -117,6 +117,8 @@ int cmd_run(int argc, char** argv) {
   json params = json::object();
   if (calibration != "none") {
     std::vector<std::string> c = {"--measured", (o / "analysis").string(), "--out", (o / "calibration").string(), "--method", calibration};
+    // lm named in the run config is an explicit choice: pass the DEM refusal's override (model_spec.hpp)
+    if (calibration == "lm") c.push_back("--force-lm");
     c.insert(c.end(), model_args.begin(), model_args.end());
     call("calibrate", c);
     std::ifstream in(o / "calibration" / "calibration.json");

@@ -1,7 +1,10 @@
 #include "rstdem/pipeline/diagnose.hpp"
 
+#include "rstdem/common/text.hpp"
+
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -139,6 +142,17 @@ std::vector<Proposal> propose(const std::vector<TestCondition>& design, const st
       }
     add(p);
   }
+  // the instantaneous locus when only stored samples were tested: it separates storage-time effects from the rest
+  if (times.front() > 0) {
+    Proposal p{"storage_time", "an instantaneous yield locus (0 h storage)", {}};
+    for (const auto& c : design)
+      if (c.sigma_pre_Pa == ref_pre && c.consolidation_time_h == times.front()) {
+        TestCondition n = c;
+        n.consolidation_time_h = 0;
+        p.conditions.push_back(n);
+      }
+    add(p);
+  }
   // another storage time at the reference preshear
   {
     const double t_new = times.back() > 0 ? 2.0 * times.back() : 1.0;
@@ -163,9 +177,10 @@ std::vector<Proposal> propose(const std::vector<TestCondition>& design, const st
   }
   if (moisture_matters)
     for (double w : opt.moisture_levels_wt_pct) {
-      Proposal p{"moisture", "a yield locus at " + num(w) + " wt% moisture", {}};
+      // 0 wt% = a dried sample: the strongest contrast for a humid design (bridge force barely grows with volume)
+      Proposal p{"moisture", w == 0.0 ? "a yield locus on a dried sample (0 wt% moisture)" : "a yield locus at " + num(w) + " wt% moisture", {}};
       for (const auto& c : design)
-        if (c.sigma_pre_Pa == ref_pre && c.consolidation_time_h == times.front()) {
+        if (c.sigma_pre_Pa == ref_pre && c.consolidation_time_h == times.front() && c.moisture_wt_pct != w) {
           TestCondition n = c;
           n.moisture_wt_pct = w;
           p.conditions.push_back(n);
@@ -265,7 +280,9 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
       c.explained_fraction = 1.0 - (rp - c.coefficient * sperp[k]).squaredNorm() / d.r_perp_chi2;
     }
     c.sentence = trend + "; " + e.display_name + " (" + e.signature + ") explains " + pct(c.explained_fraction);
-    if (c.orthogonal_norm < 1e-6 * std::max(c.signature_norm, 1e-300))
+    if (c.signature_norm == 0.0)
+      c.sentence = e.display_name + " does not change the model's response on this design (zero signature)";
+    else if (c.orthogonal_norm < 1e-6 * c.signature_norm)
       c.sentence = e.display_name + " is absorbed by the free parameters on this design (no independent signature)";
     d.ranking.push_back(c);
   }
@@ -345,13 +362,55 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
         members.push_back(k);
       }
     }
-    if (members.size() > 1)
-      for (auto k : members) refit(k);
+    // The linear fractions above tie effects whose secant signatures look alike; the refits are the nonlinear
+    // check. A member whose refit misfit is worse than the best member's by resolve_delta_rss (the separation at
+    // which a proposed test counts as resolving a pair) is out of the tie; smaller refit differences are noise.
+    std::map<std::size_t, ParameterSet> fitted_of;
+    // candidate k to the top of the ranking (when the refits dropped the first one)
+    auto to_top = [&](std::size_t k) {
+      if (k == 0) return;
+      std::swap(d.ranking[0], d.ranking[k]);
+      std::swap(sperp[0], sperp[k]);
+      std::swap(cands[0], cands[k]);
+      for (auto& row : d.similarity) std::swap(row[0], row[k]);
+      std::swap(d.similarity[0], d.similarity[k]);
+      std::map<std::size_t, ParameterSet> f;
+      for (auto& [i, v] : fitted_of) f[i == 0 ? k : i == k ? 0 : i] = v;
+      fitted_of = f;
+      for (auto& m : members) m = m == 0 ? k : m == k ? 0 : m;
+    };
+    if (members.size() > 1) {
+      for (auto k : members) fitted_of[k] = refit(k);
+      double best = std::numeric_limits<double>::infinity();
+      for (auto k : members) best = std::min(best, d.ranking[k].refit_chi2);
+      std::vector<std::size_t> kept;
+      for (auto k : members)
+        if (d.ranking[k].refit_chi2 - best < opt.resolve_delta_rss) kept.push_back(k);
+      if (kept.size() < members.size()) {
+        members = kept;
+        if (std::find(members.begin(), members.end(), std::size_t{0}) == members.end()) {
+          std::size_t top = members.front();
+          for (auto k : members)
+            if (d.ranking[k].refit_chi2 < d.ranking[top].refit_chi2) top = k;
+          to_top(top);
+        }
+        tie.effects.clear();
+        tie.similarity = 1.0;
+        tie.delta_chi2 = 0.0;
+        for (auto k : members) {
+          tie.effects.push_back(d.ranking[k].effect);
+          tie.delta_chi2 = std::max(tie.delta_chi2, d.ranking[k].refit_chi2 - best);
+          for (auto m : members) tie.similarity = std::min(tie.similarity, d.similarity[m][k]);
+        }
+      }
+    }
     if (members.size() > 1) {
       d.verdict = "ambiguous";
       d.ties.push_back(tie);
     } else {
-      const auto fitted = refit(0);
+      // one effect left: the top candidate, or the only tie member its refit kept
+      to_top(members.front());
+      const auto fitted = fitted_of.count(0) ? fitted_of[0] : refit(0);
       if (d.ranking[0].delta_bic > opt.bic_margin) {
         d.verdict = "missing_effect";
         d.effect = d.ranking[0].effect;
@@ -420,6 +479,34 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
   }
   d.n_dem_runs = ev.n_runs() - runs0;
   return d;
+}
+
+std::optional<std::string> plan_text(const std::vector<TestCondition>& conditions, const std::string& name) {
+  if (conditions.empty()) return std::nullopt;
+  std::set<double> pre, sh, times, stress, moist;
+  std::set<std::string> labels;
+  const bool with_moisture = conditions.front().moisture_wt_pct.has_value();
+  for (const auto& c : conditions) {
+    if (c.moisture_wt_pct.has_value() != with_moisture) return std::nullopt;
+    pre.insert(c.sigma_pre_Pa);
+    sh.insert(c.sigma_sh_Pa);
+    times.insert(c.consolidation_time_h);
+    if (c.consolidation_time_h > 0) stress.insert(c.storage_stress_Pa);
+    if (with_moisture) moist.insert(*c.moisture_wt_pct);
+    labels.insert(c.label());
+  }
+  const std::size_t product = pre.size() * sh.size() * times.size() * std::max<std::size_t>(1, moist.size());
+  if (labels.size() != conditions.size() || product != conditions.size() || stress.size() > 1) return std::nullopt;
+  auto list = [](const std::set<double>& v) {
+    std::string s;
+    for (double x : v) s += (s.empty() ? "" : " ") + shortest_number(x);
+    return s;
+  };
+  std::string t = "[plan]\nname = " + name + "\nsigma_pre_Pa = " + list(pre) + "\nsigma_sh_Pa = " + list(sh) +
+                  "\nconsolidation_time_h = " + list(times) + "\n";
+  if (!stress.empty()) t += "consolidation_stress_Pa = " + list(stress) + "\n";
+  if (with_moisture) t += "moisture_wt_pct = " + list(moist) + "\n";
+  return t;
 }
 
 json to_json(const Diagnosis& d) {

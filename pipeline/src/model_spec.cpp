@@ -23,7 +23,17 @@ void add_model_options(po::options_description& opts, ModelArgs& a) {
       "jobs,j", po::value(&a.jobs), "DEM: replay groups run concurrently (default: number of cores)")(
       "model-seeds", po::value(&a.model_seeds),
       "DEM: seeds used to measure the model's packing scatter, added to the weights (default 3; 0 = none)")(
-      "budget", po::value(&a.budget), "GP calibration: model evaluations per fit (default: analytic 40, DEM 14)");
+      "budget", po::value(&a.budget), "GP calibration: model evaluations per fit (default: analytic 40, DEM 14)")(
+      "force-lm", po::bool_switch(&a.force_lm), "allow least squares (lm) through the DEM replay, whose chaotic "
+                                                 "response defeats finite differences (refused otherwise)");
+}
+
+void require_smooth_model(const ModelSpec& spec, const ModelArgs& a, const std::string& what) {
+  if (!spec.dem || a.force_lm) return;
+  throw std::invalid_argument(what + " on the DEM model: least squares steps on finite differences, and a DEM "
+                              "replay's response is chaotic at the packing scale (neighbouring parameter sets give "
+                              "misfits that differ several-fold), so it stalls or follows noise. Use the GP "
+                              "surrogate (the default), or pass --force-lm to run it anyway");
 }
 
 namespace {

@@ -24,6 +24,7 @@ struct ModelArgs {
   unsigned jobs = 0;
   int model_seeds = -1;     // -1: model default (DEM 3, analytic 0)
   int budget = 0;           // 0: model default GP budget
+  bool force_lm = false;    // allow least squares through the DEM (refused by default: require_smooth_model)
 };
 
 void add_model_options(boost::program_options::options_description& opts, ModelArgs& a);
@@ -38,6 +39,11 @@ struct ModelSpec {
   int model_seeds = 0;
   std::size_t gp_budget = 40;
 };
+
+/// Least squares (LM) on finite differences needs a smooth response; a DEM replay's response is chaotic at the
+/// packing scale (a 1e-4 change of friction moved tau_sh by 13 % in fast.ini, docs/calibration.md), so LM through
+/// the DEM is refused unless --force-lm. `what` names the option, e.g. "--method lm".
+void require_smooth_model(const ModelSpec& spec, const ModelArgs& a, const std::string& what);
 
 /// `out` hosts the DEM run cache (out/dem-runs) unless RSTDEM_DEM_CACHE names a shared one.
 ModelSpec load_model(const ModelArgs& a, const std::vector<std::string>& overrides, const std::filesystem::path& out);

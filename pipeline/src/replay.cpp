@@ -14,6 +14,7 @@
 #include "rstdem/common/error.hpp"
 #include "rstdem/common/h5.hpp"
 #include "rstdem/common/ini.hpp"
+#include "rstdem/common/text.hpp"
 #include "rstdem/dem/scenarios/scenario_config.hpp"
 #include "rstdem/rst_analysis/io.hpp"
 #include "rstdem/pipeline/frames.hpp"
@@ -77,11 +78,7 @@ std::string replay_group_key(const ReplayCondition& c, bool time_changes_paramet
 
 std::vector<std::string> condition_overrides(const std::vector<std::string>& overrides, const ReplayCondition& c) {
   std::vector<std::string> ov = overrides;
-  if (c.moisture_wt_pct) {
-    char v[64];
-    const auto end = std::to_chars(v, v + sizeof v, *c.moisture_wt_pct).ptr;  // shortest text that reads back exactly
-    ov.insert(ov.end(), {std::string(kMoistureOverride), std::string(v, end)});
-  }
+  if (c.moisture_wt_pct) ov.insert(ov.end(), {std::string(kMoistureOverride), shortest_number(*c.moisture_wt_pct)});
   return ov;
 }
 
@@ -323,17 +320,39 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
       cell.save(presheared);
       fs::remove(in_progress);
     }
-    const fs::path branch = work / (c.test_id + ".h5");
+    // "during": the points of one time yield locus share the load + storage from the preshear checkpoint, so they
+    // branch from one stored bed (the storage is deterministic: the same bits as storing per point, test
+    // ScenarioShearCell.BranchFromStoredBedEqualsStraightRunBitwise); this saves (points - 1) storage stages.
+    const bool storage = c.consolidation_time_h > 0 && c.consolidation_stress_Pa > 0 && method == ConsolidationMethod::during;
+    fs::path start = presheared;
+    if (storage) {
+      const std::string skey = gkey + "_stored" + num(c.consolidation_stress_Pa) + "Pa_" + num(c.consolidation_time_h) + "h";
+      start = work / (skey + ".h5");
+      if (!fs::exists(start)) {
+        const fs::path in_progress = work / (skey + "_progress.h5");
+        ShearCell cell(sc.cell);
+        if (fs::exists(in_progress)) {
+          cell.load(in_progress);
+        } else {
+          cell.load(presheared);
+          cell.begin_program();
+        }
+        progress.label = skey;
+        run_with_hooks(cell, ShearCell::storage_program(c.consolidation_stress_Pa, 3600.0 * c.consolidation_time_h),
+                       in_progress, skey);
+        cell.save(start);
+        fs::remove(in_progress);
+      }
+    }
+    const fs::path branch = work / (c.test_id + (storage ? "_from_stored.h5" : ".h5"));
     ShearCell cell(sc.cell);
     if (fs::exists(branch)) {
       cell.load(branch);
     } else {
-      cell.load(presheared);
+      cell.load(start);
       cell.begin_program();
     }
-    const bool storage = c.consolidation_time_h > 0 && method == ConsolidationMethod::during;
-    const auto program = ShearCell::shear_point_program(c.sigma_sh_Pa, storage ? c.consolidation_stress_Pa : 0.0,
-                                                        storage ? 3600.0 * c.consolidation_time_h : 0.0);
+    const auto program = ShearCell::shear_to_failure_program(c.sigma_sh_Pa);
     progress.label = c.test_id;
     if (cell.state.stage_index < static_cast<int>(program.size())) {
       run_with_hooks(cell, program, branch, c.test_id);

@@ -106,6 +106,42 @@ TEST_F(ScenarioShearCell, BranchFromCheckpointEqualsStraightRunBitwise) {
   EXPECT_EQ(straight.sim.system.particles.position_m, branch.sim.system.particles.position_m);
 }
 
+// A time yield locus branches its shear points from one stored bed (pipeline replay): preshear -> load + storage
+// (with ageing) -> checkpoint -> each sigma_sh. That must give the bits of running each point's whole program.
+TEST_F(ScenarioShearCell, BranchFromStoredBedEqualsStraightRunBitwise) {
+  ScenarioConfig aged = *config_;
+  aged.cell.storage.ageing = {0.3, 1800.0};
+  ShearCell straight(aged.cell);
+  straight.load(presheared());
+  straight.begin_program();
+  straight.run(ShearCell::shear_point_program(1600.0, 8611.0, 1800.0));
+
+  const fs::path stored = tmp("stored.h5");
+  {
+    ShearCell s(aged.cell);
+    s.load(presheared());
+    s.begin_program();
+    s.run(ShearCell::storage_program(8611.0, 1800.0));
+    s.save(stored);
+  }
+  ShearCell branch(aged.cell);
+  branch.load(stored);
+  branch.begin_program();
+  branch.run(ShearCell::shear_to_failure_program(1600.0));
+  ASSERT_EQ(straight.state.curve.size(), branch.state.curve.size());
+  EXPECT_EQ(straight.state.curve.tau_Pa, branch.state.curve.tau_Pa);
+  EXPECT_EQ(straight.state.curve.sigma_Pa, branch.state.curve.sigma_Pa);
+  EXPECT_EQ(straight.state.curve.time_s, branch.state.curve.time_s);
+  EXPECT_EQ(straight.sim.system.particles.position_m, branch.sim.system.particles.position_m);
+  EXPECT_EQ(straight.state.reports.size(), branch.state.reports.size());
+  // the storage really aged contacts (otherwise this would only test the unaged path)
+  ShearCell probe(aged.cell);
+  probe.load(stored);
+  double aged_N = 0;
+  for (const auto& h : probe.sim.system.pairs.history) aged_N += h.aged_adhesion_N;
+  EXPECT_GT(aged_N, 0.0);
+}
+
 TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
   ShearCell reference(config_->cell);
   reference.load(presheared());

@@ -4,10 +4,13 @@
 // pull-off force, so that ageing, liquid_bridge, rolling_resistance and pull_off are candidates.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <iostream>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -28,6 +31,12 @@ const std::string kTimePlan =
     "consolidation_stress_Pa = 8611\n";
 // a dried and a humid sample (3 wt%), one locus each
 const std::string kMoisturePlan = "[plan]\nname = w\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 800 1600 3200\nmoisture_wt_pct = 0 3\n";
+// one time yield locus after 1 h storage at 8611 Pa (no instantaneous locus)
+const std::string kStoredPlan =
+    "[plan]\nname = t1\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 800 1600 3200\nconsolidation_time_h = 1\nconsolidation_stress_Pa = 8611\n";
+// friction free, the surface energy known (e.g. from the instantaneous locus): on a stored locus alone the surface
+// energy acts through the plastic overlap the storage stress builds, i.e. like ageing (docs/calibration.md, Limits)
+const std::string kFrictionFree = " --free material.static_friction:0.1:0.9";
 // DEM-size fits: 2 seeds for the packing scatter, 12 GP evaluations per fit
 const std::string kFit = " --model-seeds 2 --budget 12";
 
@@ -37,10 +46,11 @@ json read_json(const fs::path& p) {
 }
 
 // synth (15 % replicate noise, 3 replicates) + analyse with the DEM criteria synth prints; returns the analysis dir.
-fs::path measured_with(const fs::path& d, const std::string& effects, const std::string& plan = kTimePlan) {
+fs::path measured_with(const fs::path& d, const std::string& effects, const std::string& plan = kTimePlan,
+                       const std::string& noise = "15%") {
   std::ofstream(d / "plan.ini") << plan;
   const std::string synth = "synth --config " + kModel + kBase + " --test " + (d / "plan.ini").string() + effects +
-                            " --noise 15% --replicates 3 --seed 7 --out " + (d / "synth").string();
+                            " --noise " + noise + " --replicates 3 --seed 7 --out " + (d / "synth").string();
   EXPECT_EQ(run_rstdem(synth, d / "synth.log"), 0) << slurp(d / "synth.log");
   const json s = read_json(d / "synth" / "synth.json");
   std::string args;
@@ -60,6 +70,7 @@ TEST(DiagnoseDem, HiddenLiquidBridgesRankedFirstAndCalibrateWithThemCutsTheError
   ASSERT_GE(j.at("ranking").size(), 4u) << j.dump(2);  // ageing, liquid_bridge, rolling_resistance, pull_off
   EXPECT_EQ(j["ranking"][0]["effect"], "liquid_bridge") << j.dump(2);
   EXPECT_EQ(j["verdict"], "missing_effect") << j.dump(2);
+  EXPECT_TRUE(j.at("ties").empty()) << "dried and humid loci separate the effects (issue 8)\n" << j.dump(2);
   const double noise = j.at("noise_nrmse").get<double>();
 
   ASSERT_EQ(run_rstdem("calibrate --measured " + an.string() + " --model " + kModel + kBase + kFit +
@@ -71,6 +82,92 @@ TEST(DiagnoseDem, HiddenLiquidBridgesRankedFirstAndCalibrateWithThemCutsTheError
   EXPECT_GE(before / after, 3.0) << c.dump(2);
   EXPECT_LE(after, 1.5 * noise) << "noise level " << noise << "\n" << c.dump(2);
   ::unsetenv("RSTDEM_DEM_CACHE");
+}
+
+// The second hidden effect (issue 6, test 2: the ranking is not fixed): contact ageing during the storage of a
+// time yield locus. diagnose's own refit with the top effect must cut the error threefold, to the noise level.
+TEST(DiagnoseDem, HiddenAgeingOnATimeLocusRankedFirstAndItsRefitReachesTheNoise) {
+  const fs::path d = fresh_dir("diag_dem_ageing");
+  ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
+  const fs::path an = measured_with(d, " --effect ageing=0.8", kStoredPlan, "10%");
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kFrictionFree +
+                           " --out " + (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
+  const json j = read_json(d / "diag" / "diagnosis.json");
+  ASSERT_GE(j.at("ranking").size(), 4u) << j.dump(2);
+  EXPECT_EQ(j["ranking"][0]["effect"], "ageing") << j.dump(2);
+  EXPECT_EQ(j["verdict"], "missing_effect") << j.dump(2);
+  const double before = j.at("nrmse_free").get<double>(), after = j.at("nrmse_with_effect").get<double>();
+  EXPECT_GE(before / after, 3.0) << j.dump(2);
+  EXPECT_LE(after, 1.5 * j.at("noise_nrmse").get<double>()) << j.dump(2);
+  ::unsetenv("RSTDEM_DEM_CACHE");
+}
+
+// Issue 8 on the DEM: one stored locus with a hidden constant pull-off force. Ageing and pull_off both raise the
+// cohesion of that locus, so diagnose must report a tie and propose the test that separates them; the design
+// extended with the proposed test (run from the plan file diagnose writes) names pull_off.
+TEST(DiagnoseDem, OneStoredLocusTiesAgeingWithPullOffAndTheProposedTestResolvesIt) {
+  const fs::path d = fresh_dir("diag_dem_tie");
+  ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
+  const std::string effect = " --effect pull_off=-3e-4";
+  const fs::path an = measured_with(d, effect, kStoredPlan, "10%");
+  const std::string fit = kFit + kFrictionFree;
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + fit + " --out " + (d / "diag").string(),
+                       d / "diag.log"), 0) << slurp(d / "diag.log");
+  const json j = read_json(d / "diag" / "diagnosis.json");
+  EXPECT_EQ(j["verdict"], "ambiguous") << j.dump(2);
+  ASSERT_FALSE(j.at("ties").empty()) << j.dump(2);
+  const auto tied = j["ties"][0]["effects"].get<std::vector<std::string>>();
+  EXPECT_NE(std::find(tied.begin(), tied.end(), "pull_off"), tied.end()) << j.dump(2);
+  ASSERT_FALSE(j.at("next_tests").empty()) << j.dump(2);
+  const json& next = j["next_tests"][0];
+  ASSERT_FALSE(next.at("separates").empty()) << j.dump(2);
+  ASSERT_TRUE(next.contains("plan")) << j.dump(2);
+  std::cout << "tie " << j["ties"][0].dump() << "\nproposed: " << next["sentence"] << "\n";
+
+  // the lab runs the proposed test too: the same synthetic truth on the extended design
+  const fs::path e = d / "extended";
+  fs::create_directories(e);
+  std::ofstream(e / "plan.ini") << kStoredPlan;
+  const std::string synth = "synth --config " + kModel + kBase + " --test " + (e / "plan.ini").string() + " " +
+                            next["plan"].get<std::string>() + effect + " --noise 10% --replicates 3 --seed 7 --out " +
+                            (e / "synth").string();
+  ASSERT_EQ(run_rstdem(synth, e / "synth.log"), 0) << slurp(e / "synth.log");
+  std::string args;
+  for (const auto& a : read_json(e / "synth" / "synth.json").at("analyse_args")) args += " " + a.get<std::string>();
+  ASSERT_EQ(run_rstdem("analyse " + (e / "synth").string() + " --out " + (e / "analysis").string() + args + " -q", e / "analyse.log"), 0)
+      << slurp(e / "analyse.log");
+  ASSERT_EQ(run_rstdem("diagnose --measured " + (e / "analysis").string() + " --model " + kModel + kBase + fit + " --out " +
+                           (e / "diag").string(), e / "diag.log"), 0) << slurp(e / "diag.log");
+  // The 0 h locus separates the pair it was proposed for: pull_off comes first and ageing is out of any tie.
+  // Liquid bridges at the ambient moisture also add a cohesion independent of storage, so they may stay tied with
+  // pull_off until a moisture level is varied; then diagnose must say so and propose that test.
+  const json k = read_json(e / "diag" / "diagnosis.json");
+  EXPECT_EQ(k["ranking"][0]["effect"], "pull_off") << k.dump(2);
+  for (const auto& t : k.at("ties")) {
+    const auto m = t.at("effects").get<std::vector<std::string>>();
+    EXPECT_EQ(std::find(m.begin(), m.end(), "ageing"), m.end()) << k.dump(2);
+  }
+  if (k["verdict"] == "ambiguous") {
+    EXPECT_EQ(k["ties"][0]["effects"][0], "pull_off") << k.dump(2);
+    ASSERT_FALSE(k.at("next_tests").empty()) << k.dump(2);
+    EXPECT_FALSE(k["next_tests"][0].at("separates").empty()) << k.dump(2);
+    std::cout << "remaining tie " << k["ties"][0].dump() << "\nproposed: " << k["next_tests"][0]["sentence"] << "\n";
+  } else {
+    EXPECT_EQ(k["verdict"], "missing_effect") << k.dump(2);
+  }
+  ::unsetenv("RSTDEM_DEM_CACHE");
+}
+
+// LM on finite differences through the chaotic DEM response is refused unless forced (model_spec.hpp).
+TEST(DiagnoseDem, LeastSquaresThroughTheDemIsRefusedUnlessForced) {
+  const fs::path d = fresh_dir("diag_dem_lm");
+  std::ofstream(d / "summary.json") << "{}";
+  EXPECT_NE(run_rstdem("calibrate --measured " + d.string() + " --model " + kModel + " --method lm --out " + (d / "c").string(),
+                       d / "c.log"), 0);
+  EXPECT_NE(slurp(d / "c.log").find("--force-lm"), std::string::npos) << slurp(d / "c.log");
+  EXPECT_NE(run_rstdem("diagnose --measured " + d.string() + " --model " + kModel + " --calibrator lm --out " + (d / "g").string(),
+                       d / "g.log"), 0);
+  EXPECT_NE(slurp(d / "g.log").find("--force-lm"), std::string::npos) << slurp(d / "g.log");
 }
 
 TEST(DiagnoseDem, DataFromTheBaseModelItselfHaveNothingMissing) {

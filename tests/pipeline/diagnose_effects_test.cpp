@@ -13,6 +13,7 @@
 
 #include "rstdem/pipeline/design.hpp"
 #include "rstdem/pipeline/diagnose.hpp"
+#include "rstdem/pipeline/replay.hpp"
 
 using namespace rstdem::pipeline;
 using A = AnalyticCellEvaluator;
@@ -142,6 +143,43 @@ TEST(Diagnose, SeparableDesignGivesNoTie) {
   EXPECT_EQ(d.verdict, "missing_effect");
   ASSERT_TRUE(d.effect);
   EXPECT_EQ(*d.effect, "pull_off");
+}
+
+// A proposed next test is written as a plan file that replay/synth read back to the same conditions.
+TEST(Diagnose, NextTestConditionsRoundTripThroughAPlanFile) {
+  std::vector<TestCondition> cond;
+  for (double t : {0.0, 1.0})
+    for (double sh : {1600.0, 3200.0, 6400.0}) {
+      TestCondition c;
+      c.sigma_pre_Pa = 8000;
+      c.sigma_sh_Pa = sh;
+      c.consolidation_time_h = t;
+      c.storage_stress_Pa = 4305.5;
+      c.moisture_wt_pct = 3;
+      cond.push_back(c);
+    }
+  const auto text = plan_text(cond, "next_test_1");
+  ASSERT_TRUE(text.has_value());
+  const auto path = std::filesystem::temp_directory_path() / ("rstdem_next_test_" + std::to_string(::getpid()) + ".ini");
+  std::ofstream(path) << *text;
+  const auto plan = read_plan(path);
+  ASSERT_EQ(plan.conditions.size(), cond.size()) << *text;
+  std::multiset<std::string> want, got;
+  for (const auto& c : cond) want.insert(c.label());
+  for (const auto& c : plan.conditions) {
+    TestCondition x;
+    x.sigma_pre_Pa = c.sigma_pre_Pa;
+    x.sigma_sh_Pa = c.sigma_sh_Pa;
+    x.consolidation_time_h = c.consolidation_time_h;
+    x.moisture_wt_pct = c.moisture_wt_pct;
+    got.insert(x.label());
+    if (c.consolidation_time_h > 0) EXPECT_EQ(c.consolidation_stress_Pa, 4305.5);
+  }
+  EXPECT_EQ(want, got) << *text;
+  std::filesystem::remove(path);
+  // not a product (a sigma_sh missing on one locus): no plan rather than a wrong one
+  cond.pop_back();
+  EXPECT_FALSE(plan_text(cond, "x").has_value());
 }
 
 TEST(Diagnose, UserRegisteredEffectIsTestedAutomatically) {

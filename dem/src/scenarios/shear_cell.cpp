@@ -235,14 +235,19 @@ std::vector<Stage> ShearCell::preshear_program(double sigma_pre_Pa) {
           {StageKind::shear_back, sigma_pre_Pa, 0.0, CurveStep::shear_back}};
 }
 
+std::vector<Stage> ShearCell::storage_program(double consolidation_stress_Pa, double storage_time_s) {
+  return {{StageKind::stress, consolidation_stress_Pa, 0.0, CurveStep::consolidation},
+          {StageKind::storage, consolidation_stress_Pa, storage_time_s, CurveStep::consolidation}};
+}
+
+std::vector<Stage> ShearCell::shear_to_failure_program(double sigma_sh_Pa) {
+  return {{StageKind::stress, sigma_sh_Pa, 0.0, CurveStep::other}, {StageKind::shear, sigma_sh_Pa, 0.0, CurveStep::shear}};
+}
+
 std::vector<Stage> ShearCell::shear_point_program(double sigma_sh_Pa, double consolidation_stress_Pa, double storage_time_s) {
   std::vector<Stage> p;
-  if (consolidation_stress_Pa > 0) {
-    p.push_back({StageKind::stress, consolidation_stress_Pa, 0.0, CurveStep::consolidation});
-    p.push_back({StageKind::storage, consolidation_stress_Pa, storage_time_s, CurveStep::consolidation});
-  }
-  p.push_back({StageKind::stress, sigma_sh_Pa, 0.0, CurveStep::other});
-  p.push_back({StageKind::shear, sigma_sh_Pa, 0.0, CurveStep::shear});
+  if (consolidation_stress_Pa > 0) p = storage_program(consolidation_stress_Pa, storage_time_s);
+  for (const Stage& s : shear_to_failure_program(sigma_sh_Pa)) p.push_back(s);
   return p;
 }
 

@@ -32,7 +32,7 @@ struct DiagnoseOptions {
   double resolve_delta_rss = 6.0;     // expected chi2 separation at which a proposed test resolves a pair
   bool pooled_std = true;             // weight with the pooled replicate std (see with_pooled_std)
   bool propose_next_tests = true;     // also when there is no tie: tests that would sharpen the ranking
-  std::vector<double> moisture_levels_wt_pct = {4.0, 6.0};  // proposed when a candidate responds to moisture
+  std::vector<double> moisture_levels_wt_pct = {0.0, 4.0, 6.0};  // proposed when a candidate responds to moisture
   int refit_starts = 2;
   /// Calibrate and refit with the GP surrogate (calibrate_gp) instead of LM through the evaluator: tens instead of
   /// thousands of runs, the setting for the DEM replay.
@@ -92,5 +92,10 @@ struct Diagnosis {
 Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measured, const ParameterSpace& free,
                    const ParameterSet& base, const EffectRegistry& registry, const DiagnoseOptions& opt = {});
 nlohmann::json to_json(const Diagnosis& d);
+
+/// The conditions as a test plan file (data/README.md "Test plans") that `rstdem replay --test` / `rstdem synth
+/// --test` read, when they form the plan's product (preshear x moisture x time x sigma_sh, one storage stress);
+/// empty otherwise. diagnose writes one per proposed next test, so the proposal can be run or measured as is.
+std::optional<std::string> plan_text(const std::vector<TestCondition>& conditions, const std::string& name);
 
 }  // namespace rstdem::pipeline

@@ -171,6 +171,11 @@ public:
   static std::vector<Stage> preshear_program(double sigma_pre_Pa);  ///< settle, compress, preshear, shear back
   /// One shear point from the presheared state; consolidation_stress_Pa > 0 adds load + storage (time > 0: ageing).
   static std::vector<Stage> shear_point_program(double sigma_sh_Pa, double consolidation_stress_Pa, double storage_time_s);
+  /// shear_point_program split at the end of the storage, so that the shear points of one time yield locus branch
+  /// from one stored bed: storage_program then shear_to_failure_program (after begin_program) gives the bits of
+  /// shear_point_program (test BranchFromStoredBedEqualsStraightRunBitwise).
+  static std::vector<Stage> storage_program(double consolidation_stress_Pa, double storage_time_s);
+  static std::vector<Stage> shear_to_failure_program(double sigma_sh_Pa);
 
   void save(const std::filesystem::path& path) const;  ///< System + CellState (atomic)
   void load(const std::filesystem::path& path);        ///< same config required (law set by the constructor)
