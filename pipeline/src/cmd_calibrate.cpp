@@ -34,6 +34,23 @@ void write_json(const std::filesystem::path& p, const json& j) {
   f << std::setw(2) << j << "\n";
 }
 
+// DEM run health: how many distinct replays the fit used and how many of them had an unsettled preshear
+void add_dem_runs(const cli::ModelSpec& m, json& j) {
+  if (!m.dem) return;
+  const std::size_t bad = m.dem->runs_preshear_not_steady();
+  j["dem_runs"] = {{"distinct", m.dem->distinct_runs()}, {"preshear_not_steady", bad}};
+  if (bad)
+    std::cerr << "warning: " << bad << " of " << m.dem->distinct_runs() << " DEM replays did not reach a steady preshear; "
+              << "their tau_sh is that of an unsettled bed (see the [dem] lines; docs/calibration.md, Limits)\n";
+}
+
+// a fit needs points: say where they went instead of failing later on empty vectors
+void require_points(const std::vector<MeasuredPoint>& pts, const std::string& measured) {
+  if (pts.empty())
+    throw std::invalid_argument((std::filesystem::path(measured) / "summary.json").string() +
+                                ": shear_points: no measured shear points (every trial excluded? see qc.csv there)");
+}
+
 std::vector<double> split_doubles(const std::string& s) {
   std::vector<double> v;
   std::stringstream ss(s);
@@ -68,6 +85,7 @@ int cmd_calibrate(int argc, char** argv) {
   auto m = load_model(margs, overrides, out);
   if (method == "lm") cli::require_smooth_model(m, margs, "--method lm");
   const auto summary = read_summary(measured);
+  require_points(summary.shear_points, measured);
   auto pts = with_pooled_std(summary.shear_points);
   std::cout << "model: " << m.label << "\n";
   json result;
@@ -118,6 +136,7 @@ int cmd_calibrate(int argc, char** argv) {
     for (const auto& p : after.parameters) std::cout << p.name << " = " << p.value << " +- " << p.std.value_or(0) << " " << p.unit << "\n";
     std::cout << "nrmse without -> with: " << before.nrmse_after << " -> " << after.nrmse_after << "\n";
     std::cout << "DEM-equivalent runs: " << m.ev->n_runs() << "\n";
+    add_dem_runs(m, result);
     write_json(std::filesystem::path(out) / "calibration.json", result);
     return 0;
   }
@@ -217,6 +236,7 @@ int cmd_calibrate(int argc, char** argv) {
     }
   }
   std::cout << "DEM-equivalent runs: " << m.ev->n_runs() << "\n";
+  add_dem_runs(m, result);
   write_json(std::filesystem::path(out) / "calibration.json", result);
   return 0;
 }
@@ -247,6 +267,7 @@ int cmd_diagnose(int argc, char** argv) {
   opt.use_gp = calibrator == "gp";
   opt.gp.max_evaluations = m.gp_budget;
   auto pts = read_summary(measured).shear_points;
+  require_points(pts, measured);
   const double scatter = cli::apply_model_scatter(m, pts);
   const auto d = diagnose(*m.ev, pts, m.free, m.params, m.registry, opt);
   std::cout << "model: " << m.label << "\nverdict: " << d.verdict << (d.effect ? " (" + *d.effect + ")" : "") << "\n";
@@ -266,6 +287,7 @@ int cmd_diagnose(int argc, char** argv) {
     std::ofstream(path) << "# proposed by rstdem diagnose: " << d.next_tests[k].sentence << "\n" << *text;
     j["next_tests"][k]["plan"] = path.string();
   }
+  add_dem_runs(m, j);
   write_json(std::filesystem::path(out) / "diagnosis.json", j);
   return 0;
 }

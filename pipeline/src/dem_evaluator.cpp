@@ -228,12 +228,16 @@ std::vector<ReplayPoint> DemReplayEvaluator::run(const ParameterSet& full, const
       g.result = replay(opt_.config_path, g.overrides, g.plan, ro);
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (!g.result.points.empty()) g.particles = g.result.points.front().particles;
+      bool steady = true;
+      for (const auto& p : g.result.points) steady = steady && p.steady_state_reached;
+      std::lock_guard<std::mutex> lk(log_mutex);
+      run_ids_.insert(g.dir.filename().string());
+      if (!steady) unsteady_ids_.insert(g.dir.filename().string());
       if (opt_.progress) {
-        std::lock_guard<std::mutex> lk(log_mutex);
         std::cerr << "[dem] " << g.dir.filename().string() << "  " << g.plan.conditions.size() << " points ("
                   << conditions[g.members.front()].group_key() << ")  " << std::fixed;
         std::cerr.precision(1);
-        std::cerr << wall << " s\n";
+        std::cerr << wall << " s" << (steady ? "" : "  preshear NOT steady (tau_sh unreliable)") << "\n";
         std::cerr.unsetf(std::ios::floatfield);
       }
     } catch (...) {

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "render_fixtures.hpp"
+#include "rstdem/pipeline/dem_evaluator.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -133,7 +134,8 @@ TEST(DiagnoseDem, OneStoredLocusTiesAgeingWithPullOffAndTheProposedTestResolvesI
                             (e / "synth").string();
   ASSERT_EQ(run_rstdem(synth, e / "synth.log"), 0) << slurp(e / "synth.log");
   std::string args;
-  for (const auto& a : read_json(e / "synth" / "synth.json").at("analyse_args")) args += " " + a.get<std::string>();
+  const json es = read_json(e / "synth" / "synth.json");  // a named value: the loop below must not dangle
+  for (const auto& a : es.at("analyse_args")) args += " " + a.get<std::string>();
   ASSERT_EQ(run_rstdem("analyse " + (e / "synth").string() + " --out " + (e / "analysis").string() + args + " -q", e / "analyse.log"), 0)
       << slurp(e / "analyse.log");
   ASSERT_EQ(run_rstdem("diagnose --measured " + (e / "analysis").string() + " --model " + kModel + kBase + fit + " --out " +
@@ -168,6 +170,44 @@ TEST(DiagnoseDem, LeastSquaresThroughTheDemIsRefusedUnlessForced) {
   EXPECT_NE(run_rstdem("diagnose --measured " + d.string() + " --model " + kModel + " --calibrator lm --out " + (d / "g").string(),
                        d / "g.log"), 0);
   EXPECT_NE(slurp(d / "g.log").find("--force-lm"), std::string::npos) << slurp(d / "g.log");
+}
+
+// An analysis whose trials were all excluded is an error naming the file, not a crash.
+TEST(DiagnoseDem, NoMeasuredPointsIsAnErrorNamingTheSummary) {
+  const fs::path d = fresh_dir("diag_dem_empty");
+  std::ofstream(d / "summary.json") << R"({"shear_points": [], "loci": []})";
+  for (const char* cmd : {"diagnose", "calibrate"}) {
+    const fs::path log = d / (std::string(cmd) + ".log");
+    EXPECT_NE(run_rstdem(std::string(cmd) + " --measured " + d.string() + " --model " + kModel + " --out " + (d / cmd).string(), log), 0);
+    EXPECT_NE(slurp(log).find("summary.json: shear_points: no measured shear points"), std::string::npos) << slurp(log);
+  }
+}
+
+// Replays whose preshear never settles are counted (diagnosis.json / calibration.json "dem_runs"): at friction 0.6
+// and surface energy 3.1 J/m2 the tiny cell does not reach a steady preshear (and tau_sh at 800 Pa was 1473 Pa
+// there against 2968 Pa at 0.59999 / 3.007); at the thesis values it does.
+TEST(DiagnoseDem, ReplaysWithoutSteadyPreshearAreCounted) {
+  const fs::path d = fresh_dir("dem_eval_steady");
+  rstdem::pipeline::DemEvaluatorOptions o;
+  o.config_path = kModel;
+  o.overrides = {"--consolidation.method", "during", "--material.pull_off_force_N", "0"};
+  o.work_dir = d / "dem-runs";
+  o.progress = false;
+  rstdem::pipeline::DemReplayEvaluator ev(o);
+  std::vector<rstdem::pipeline::TestCondition> cond;
+  for (double sh : {800.0, 1600.0, 3200.0}) {
+    rstdem::pipeline::TestCondition c;
+    c.sigma_sh_Pa = sh;
+    cond.push_back(c);
+  }
+  ev.evaluate({}, cond);
+  EXPECT_EQ(ev.distinct_runs(), 1u);
+  EXPECT_EQ(ev.runs_preshear_not_steady(), 0u) << "the thesis parameters settle";
+  const rstdem::pipeline::ParameterSet wild{{"material.static_friction", 0.6}, {"material.surface_energy_J_m2", 3.122222222222222}};
+  ev.evaluate(wild, cond);
+  ev.evaluate(wild, cond);  // from the cache: still one distinct run
+  EXPECT_EQ(ev.distinct_runs(), 2u);
+  EXPECT_EQ(ev.runs_preshear_not_steady(), 1u);
 }
 
 TEST(DiagnoseDem, DataFromTheBaseModelItselfHaveNothingMissing) {

@@ -15,6 +15,7 @@
 // condition's moisture sets contact.liquid_bridge.moisture_wt_pct for its replay group.
 #include <atomic>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,11 @@ class DemReplayEvaluator : public ModelEvaluator {
 
   std::size_t particles() const { return particles_; }
   const std::string& config_path() const { return opt_.config_path; }
+  /// Distinct replay runs (cache ids) used so far, and those whose preshear did not reach steady state by the
+  /// criterion: their tau_sh is the strength of an unsettled bed (e.g. tiny.ini at surface energies of ~3 J/m2,
+  /// where neighbouring parameter sets gave tau_sh differing by 2x), so a fit that leans on them fits noise.
+  std::size_t distinct_runs() const { return run_ids_.size(); }
+  std::size_t runs_preshear_not_steady() const { return unsteady_ids_.size(); }
 
  protected:
   Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) override;
@@ -75,6 +81,7 @@ class DemReplayEvaluator : public ModelEvaluator {
   std::string rolling_model_;
   double config_moisture_wt_pct_ = 0.0;
   std::size_t particles_ = 0;
+  std::set<std::string> run_ids_, unsteady_ids_;
 };
 
 }  // namespace rstdem::pipeline
