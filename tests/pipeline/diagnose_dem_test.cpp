@@ -210,6 +210,34 @@ TEST(DiagnoseDem, ReplaysWithoutSteadyPreshearAreCounted) {
   EXPECT_EQ(ev.runs_preshear_not_steady(), 1u);
 }
 
+// Hidden ageing with both friction and surface energy free, on three storage times (0, 0.25, 1 h): only ageing
+// makes the strength depend on the storage time. The ranges are kept where the tiny cell's preshear settles
+// (docs/calibration.md, Limits); with the default ranges the fit wanders into unsettled beds and diagnose says
+// "unexplained".
+TEST(DiagnoseDem, HiddenAgeingOverStorageTimesRankedFirstWithFrictionAndSurfaceEnergyFree) {
+  const fs::path d = fresh_dir("diag_dem_ageing3");
+  ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
+  const std::string plan =
+      "[plan]\nname = tc3\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 800 1600 3200\nconsolidation_time_h = 0 0.25 1\n"
+      "consolidation_stress_Pa = 8611\n";
+  const fs::path an = measured_with(d, " --effect ageing=0.8", plan, "10%");
+  const std::string free = " --free material.static_friction:0.1:0.5 --free material.surface_energy_J_m2:0.05:1.5";
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + free + " --out " +
+                           (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
+  const json j = read_json(d / "diag" / "diagnosis.json");
+  ASSERT_GE(j.at("ranking").size(), 4u) << j.dump(2);
+  EXPECT_EQ(j["ranking"][0]["effect"], "ageing") << j.dump(2);
+  EXPECT_EQ(j["verdict"], "missing_effect") << j.dump(2);
+  const double before = j.at("nrmse_free").get<double>(), after = j.at("nrmse_with_effect").get<double>();
+  EXPECT_GE(before / after, 3.0) << j.dump(2);
+  EXPECT_LE(after, 1.5 * j.at("noise_nrmse").get<double>()) << j.dump(2);
+  const double gain = j.at("refit_parameter_set").at("consolidation.ageing_gain").get<double>();
+  EXPECT_GT(gain, 0.4) << "truth 0.8";
+  EXPECT_LT(gain, 1.0) << "truth 0.8";
+  EXPECT_TRUE(j.contains("dem_runs")) << j.dump(2);
+  ::unsetenv("RSTDEM_DEM_CACHE");
+}
+
 TEST(DiagnoseDem, DataFromTheBaseModelItselfHaveNothingMissing) {
   const fs::path d = fresh_dir("diag_dem_none");
   const fs::path an = measured_with(d, "");
