@@ -330,6 +330,16 @@ int cmd_report(int argc, char** argv) {
     os << v.get<double>();
     return os.str();
   };
+  // replays with an unsettled preshear (DemReplayEvaluator): a fit leaning on them fits bed states, not physics
+  auto dem_health = [&](const json& j) {
+    if (!j.contains("dem_runs")) return;
+    const json& r = j["dem_runs"];
+    const auto bad = r.value("preshear_not_steady", 0), all = r.value("distinct", 0);
+    if (bad > 0)
+      p.paragraph("Warning: " + std::to_string(bad) + " of " + std::to_string(all) +
+                  " DEM replays did not reach a steady preshear; their shear strengths are those of unsettled beds "
+                  "(narrow the free parameter ranges to where the cell settles, docs/calibration.md).");
+  };
   bool any_calibration = false;
   if (fs::is_regular_file(dir / "calibration.json")) {
     any_calibration = true;
@@ -347,6 +357,7 @@ int cmd_report(int argc, char** argv) {
       for (const auto& e : c.value("effects", json::array())) effects += (effects.empty() ? "" : ", ") + e.get<std::string>();
       p.paragraph("Normalised RMSE " + num(c.value("nrmse_before", json()), 3) + " before, " + num(c.value("nrmse_after", json()), 3) +
                   " after" + (effects.empty() ? std::string() : " (with " + effects + ")") + ".");
+      dem_health(c);
     } catch (const std::exception& e) {
       p.error("calibration.json could not be read", e);
     }
@@ -373,6 +384,7 @@ int cmd_report(int argc, char** argv) {
               ", with the effect " + num(d.value("nrmse_with_effect", json()), 3) + ", noise level " +
               num(d.value("noise_nrmse", json()), 3) + "; " + num(d.value("n_dem_runs", json()), 6) + " DEM-equivalent runs.";
       p.paragraph(head, "verdict");
+      dem_health(d);
       std::vector<std::vector<std::string>> rows;
       for (const auto& c : d.value("ranking", json::array()))
         rows.push_back({c.value("effect", std::string()), num(c.value("explained_fraction", json()), 3),
@@ -384,7 +396,9 @@ int cmd_report(int argc, char** argv) {
         p.paragraph("Not separable on this test design: " + names + " (similarity " + num(t.value("similarity", json()), 3) + ").");
       }
       for (const auto& t : d.value("next_tests", json::array()))
-        if (t.contains("sentence")) p.paragraph("Next test: " + t["sentence"].get<std::string>() + ".");
+        if (t.contains("sentence"))
+          p.paragraph("Next test: " + t["sentence"].get<std::string>() + "." +
+                      (t.contains("plan") ? " Plan file: " + t["plan"].get<std::string>() + "." : std::string()));
     } catch (const std::exception& e) {
       p.error("diagnosis.json could not be read", e);
     }

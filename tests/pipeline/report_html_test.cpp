@@ -50,7 +50,9 @@ TEST(ReportHtml, FullFolderLoadsInChromium) {
   std::ofstream(d / "diagnosis.json")
       << R"({"verdict": "missing_effect", "effect": "ageing", "nrmse_free": 4.2, "nrmse_with_effect": 0.71, "noise_nrmse": 0.58,
             "n_dem_runs": 30, "ranking": [{"effect": "ageing", "explained_fraction": 0.93, "sentence": "residual grows with storage time"},
-            {"effect": "pull_off", "explained_fraction": 0.1, "sentence": "constant"}], "ties": [], "next_tests": []})";
+            {"effect": "pull_off", "explained_fraction": 0.1, "sentence": "constant"}], "ties": [],
+            "next_tests": [{"kind": "storage_time", "sentence": "an instantaneous yield locus (0 h storage) would separate ageing from pull_off",
+            "plan": "/x/next-tests/next_test_1.ini"}], "dem_runs": {"distinct": 30, "preshear_not_steady": 4}})";
   write_frames(d / "vtk");
   ASSERT_EQ(run_rstdem("report --in " + d.string() + " --width 800 --height 600", d / "report.log"), 0)
       << slurp(d / "report.log");
@@ -72,6 +74,8 @@ TEST(ReportHtml, FullFolderLoadsInChromium) {
   EXPECT_NE(page.find("1 outside the 80 % CI"), std::string::npos);
   EXPECT_NE(page.find("Verdict: missing_effect (ageing)"), std::string::npos);
   EXPECT_NE(page.find("Normalised RMSE 4.2 before, 0.71 after (with ageing)"), std::string::npos);
+  EXPECT_NE(page.find("Warning: 4 of 30 DEM replays did not reach a steady preshear"), std::string::npos);
+  EXPECT_NE(page.find("would separate ageing from pull_off. Plan file: /x/next-tests/next_test_1.ini."), std::string::npos);
   EXPECT_EQ(page.find("No data yet"), std::string::npos);
 
   const std::string dom = dump_dom(html, d);
