@@ -61,6 +61,21 @@ fs::path measured_with(const fs::path& d, const std::string& effects, const std:
   return d / "analysis";
 }
 
+// diagnose with `fit` on the analysis `an`; expects `effect` first among >= 4 candidates, verdict missing_effect,
+// and diagnose's own refit with it cutting the NRMSE >= 3x to <= 1.5x the noise level (issue 6, test 1 criteria)
+json diagnose_expecting(const fs::path& d, const fs::path& an, const std::string& fit, const std::string& effect) {
+  EXPECT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + fit + " --out " +
+                           (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
+  const json j = read_json(d / "diag" / "diagnosis.json");
+  EXPECT_GE(j.at("ranking").size(), 4u) << j.dump(2);
+  EXPECT_EQ(j["ranking"][0]["effect"], effect) << j.dump(2);
+  EXPECT_EQ(j["verdict"], "missing_effect") << j.dump(2);
+  const double before = j.at("nrmse_free").get<double>(), after = j.at("nrmse_with_effect").get<double>();
+  EXPECT_GE(before / after, 3.0) << j.dump(2);
+  EXPECT_LE(after, 1.5 * j.at("noise_nrmse").get<double>()) << j.dump(2);
+  return j;
+}
+
 TEST(DiagnoseDem, HiddenLiquidBridgesRankedFirstAndCalibrateWithThemCutsTheErrorThreefold) {
   const fs::path d = fresh_dir("diag_dem_bridges");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);  // calibrate reuses diagnose's replays
@@ -90,16 +105,7 @@ TEST(DiagnoseDem, HiddenLiquidBridgesRankedFirstAndCalibrateWithThemCutsTheError
 TEST(DiagnoseDem, HiddenAgeingOnATimeLocusRankedFirstAndItsRefitReachesTheNoise) {
   const fs::path d = fresh_dir("diag_dem_ageing");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
-  const fs::path an = measured_with(d, " --effect ageing=0.8", kStoredPlan, "10%");
-  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kFrictionFree +
-                           " --out " + (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
-  const json j = read_json(d / "diag" / "diagnosis.json");
-  ASSERT_GE(j.at("ranking").size(), 4u) << j.dump(2);
-  EXPECT_EQ(j["ranking"][0]["effect"], "ageing") << j.dump(2);
-  EXPECT_EQ(j["verdict"], "missing_effect") << j.dump(2);
-  const double before = j.at("nrmse_free").get<double>(), after = j.at("nrmse_with_effect").get<double>();
-  EXPECT_GE(before / after, 3.0) << j.dump(2);
-  EXPECT_LE(after, 1.5 * j.at("noise_nrmse").get<double>()) << j.dump(2);
+  diagnose_expecting(d, measured_with(d, " --effect ageing=0.8", kStoredPlan, "10%"), kFrictionFree, "ageing");
   ::unsetenv("RSTDEM_DEM_CACHE");
 }
 
@@ -220,17 +226,8 @@ TEST(DiagnoseDem, HiddenAgeingOverStorageTimesRankedFirstWithFrictionAndSurfaceE
   const std::string plan =
       "[plan]\nname = tc3\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 800 1600 3200\nconsolidation_time_h = 0 0.25 1\n"
       "consolidation_stress_Pa = 8611\n";
-  const fs::path an = measured_with(d, " --effect ageing=0.8", plan, "10%");
   const std::string free = " --free material.static_friction:0.1:0.5 --free material.surface_energy_J_m2:0.05:1.5";
-  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + free + " --out " +
-                           (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
-  const json j = read_json(d / "diag" / "diagnosis.json");
-  ASSERT_GE(j.at("ranking").size(), 4u) << j.dump(2);
-  EXPECT_EQ(j["ranking"][0]["effect"], "ageing") << j.dump(2);
-  EXPECT_EQ(j["verdict"], "missing_effect") << j.dump(2);
-  const double before = j.at("nrmse_free").get<double>(), after = j.at("nrmse_with_effect").get<double>();
-  EXPECT_GE(before / after, 3.0) << j.dump(2);
-  EXPECT_LE(after, 1.5 * j.at("noise_nrmse").get<double>()) << j.dump(2);
+  const json j = diagnose_expecting(d, measured_with(d, " --effect ageing=0.8", plan, "10%"), free, "ageing");
   const double gain = j.at("refit_parameter_set").at("consolidation.ageing_gain").get<double>();
   EXPECT_GT(gain, 0.4) << "truth 0.8";
   EXPECT_LT(gain, 1.0) << "truth 0.8";
