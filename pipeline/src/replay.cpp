@@ -84,6 +84,16 @@ std::vector<std::string> condition_overrides(const std::vector<std::string>& ove
 
 namespace {
 
+// A run's own checkpoint (in progress or finished) if it exists, else a new program from the state `from`.
+void resume_or_start(ShearCell& cell, const fs::path& own, const fs::path& from) {
+  if (fs::exists(own)) {
+    cell.load(own);
+  } else {
+    cell.load(from);
+    cell.begin_program();
+  }
+}
+
 rst::Trial make_trial(const ReplayCondition& c, const ShearCell& cell, const ScenarioConfig& sc, const std::string& config_path) {
   rst::Trial t;
   rst::TrialMetadata& m = t.meta;
@@ -331,12 +341,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
       if (!fs::exists(start)) {
         const fs::path in_progress = work / (skey + "_progress.h5");
         ShearCell cell(sc.cell);
-        if (fs::exists(in_progress)) {
-          cell.load(in_progress);
-        } else {
-          cell.load(presheared);
-          cell.begin_program();
-        }
+        resume_or_start(cell, in_progress, presheared);
         progress.label = skey;
         run_with_hooks(cell, ShearCell::storage_program(c.consolidation_stress_Pa, 3600.0 * c.consolidation_time_h),
                        in_progress, skey);
@@ -346,12 +351,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
     }
     const fs::path branch = work / (c.test_id + (storage ? "_from_stored.h5" : ".h5"));
     ShearCell cell(sc.cell);
-    if (fs::exists(branch)) {
-      cell.load(branch);
-    } else {
-      cell.load(start);
-      cell.begin_program();
-    }
+    resume_or_start(cell, branch, start);
     const auto program = ShearCell::shear_to_failure_program(c.sigma_sh_Pa);
     progress.label = c.test_id;
     if (cell.state.stage_index < static_cast<int>(program.size())) {
