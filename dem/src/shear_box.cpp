@@ -113,6 +113,9 @@ ShearBoxPhase timed(Simulation& sim, std::int64_t steps) {
   ph.rebuild_time_s = 1e-9 * static_cast<double>(sim.system.rebuild_wall_time_ns - t0);
   ph.mean_neighbours = static_cast<double>(sim.system.pairs.size()) / static_cast<double>(sim.system.particles.size());
   ph.coordination_number = sim.system.coordination_number();
+  if (sim.threads > 1)
+    ph.mixed_fraction = static_cast<double>(sim.system.force_scratch.mixed_particles.size()) /
+                        static_cast<double>(sim.system.particles.size());
   ph.kinetic_energy_J = sim.system.kinetic_energy_J();
   return ph;
 }

@@ -49,6 +49,8 @@ int cmd_bench(int argc, char** argv) {
                 name, p.particle_steps_per_s, p.wall_time_s, p.cpu_time_s,
                 p.particle_steps_per_s * p.wall_time_s / std::max(p.cpu_time_s, 1e-9), static_cast<long long>(p.rebuilds),
                 p.rebuild_time_s, p.mean_neighbours, p.coordination_number, p.kinetic_energy_J);
+    if (p.mixed_fraction > 0.0)
+      std::printf("threads, phase %s: %.1f %% of the particles mixed (summed through the thread slots)\n", name, 100.0 * p.mixed_fraction);
   };
   phase("settle", r.settle);
   phase("shear", r.shear);

@@ -2,6 +2,7 @@
 // contact-models.md §1, plastic overlap, pull-off from surface energy, reloading from the adhesive branch, fuzz.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -216,11 +217,47 @@ TEST(ContactEepa, AdversarialPathsStayFinite) {
       const PairForce f = EepaMindlinTypeC::compute(params, k, h);
       ASSERT_TRUE(f.force_on_i_N.allFinite() && f.torque_on_i_Nm.allFinite() && f.torque_on_j_Nm.allFinite())
           << "variant " << variant << " step " << step << " overlap " << overlap;
-      ASSERT_TRUE(std::isfinite(h.plastic_overlap_m) && std::isfinite(h.adhesive_stiffness) &&
-                  h.plastic_overlap_m >= 0 && h.adhesive_stiffness >= 0)
+      const double k_adh = normal::Eepa::current_adhesive_stiffness(params.normal, k, h);
+      ASSERT_TRUE(std::isfinite(h.plastic_overlap_m) && std::isfinite(k_adh) && h.plastic_overlap_m >= 0 && k_adh >= 0)
           << "variant " << variant << " step " << step;
     }
   }
+}
+
+// k_adh is computed lazily (only where the force or the offset needs it). Asking for the offset makes every step
+// compute it, as the eager code did: forces, torques and delta_p must be the same bits, and the lazily held k_adh
+// must equal the eager one wherever it is resolved.
+TEST(ContactEepa, LazyAdhesiveStiffnessGivesTheSameBitsAsComputingItEveryStep) {
+  std::mt19937_64 rng(11);
+  Material m = static_eepa();
+  m.surface_energy_J_m2 = 5.0;
+  m.tensile_exponent = 7.7;
+  const auto lazy = EepaMindlinTypeC::make_params(particle_pair(m, {}));
+  auto eager = lazy;
+  eager.normal.reports_adhesive_offset = true;
+  ASSERT_FALSE(lazy.normal.reports_adhesive_offset);
+  ContactHistory hl, he;
+  std::uniform_real_distribution<double> unit(0, 1);
+  double overlap = 0;
+  int stale_steps = 0, adhesive_steps = 0;
+  for (int step = 0; step < 20000; ++step) {
+    overlap = std::clamp(overlap + (unit(rng) - 0.45) * 4e-7, 0.0, 40e-6);
+    PairKinematics k = equal_spheres(m, kRadius, overlap, (unit(rng) - 0.5) * 0.1, kDt);
+    k.rel_velocity_m_s += Vec3(unit(rng) - 0.5, unit(rng) - 0.5, 0) * 0.01;
+    k.rel_angular_velocity_rad_s = Vec3(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    const PairForce fl = EepaMindlinTypeC::compute(lazy, k, hl);
+    const PairForce fe = EepaMindlinTypeC::compute(eager, k, he);
+    ASSERT_EQ(fl.normal_force_N, fe.normal_force_N) << step;
+    ASSERT_TRUE(fl.force_on_i_N == fe.force_on_i_N && fl.torque_on_i_Nm == fe.torque_on_i_Nm &&
+                fl.torque_on_j_Nm == fe.torque_on_j_Nm)
+        << step;
+    ASSERT_EQ(hl.plastic_overlap_m, he.plastic_overlap_m) << step;
+    ASSERT_EQ(normal::Eepa::current_adhesive_stiffness(lazy.normal, k, hl), he.adhesive_stiffness) << step;
+    stale_steps += hl.adhesive_stiffness < 0.0;
+    adhesive_steps += fe.normal_force_N < 0.0;
+  }
+  EXPECT_GT(stale_steps, 1000);   // the lazy path was taken
+  EXPECT_GT(adhesive_steps, 100);  // and the adhesive branch was reached
 }
 
 }  // namespace

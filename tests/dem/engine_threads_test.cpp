@@ -186,6 +186,10 @@ TEST_P(EngineThreads, TwoThreadsGiveTheBitsOfOne) {
   run_case(two, c, 2);
   expect_busy(one, c);
   expect_identical(one, two);
+  // Both paths of the threaded loop ran: particles written directly and "mixed" ones through slots and gather.
+  const std::size_t mixed = two.system.force_scratch.mixed_particles.size();
+  EXPECT_GT(mixed, 0u);
+  EXPECT_LT(mixed, two.system.particles.size() / 2);
   // Recorded per-contact forces of the last recording step (stress, VTK) as well.
   ASSERT_TRUE(one.system.record_valid && two.system.record_valid);
   expect_same(one.system.record.force_on_i_N, two.system.record.force_on_i_N, "recorded pair force");

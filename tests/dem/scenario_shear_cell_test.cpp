@@ -172,6 +172,48 @@ TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
   EXPECT_EQ(resumed.sim.system.particles.position_m, reference.sim.system.particles.position_m);
 }
 
+// The filtered servo (procedure.servo_filter_time_s) keeps its filter state in the checkpoint: an interrupted and
+// resumed shear point equals the uninterrupted one bit for bit, and the filter does change the lid's motion.
+TEST_F(ScenarioShearCell, FilteredServoResumesBitwiseAndChangesTheLidMotion) {
+  const ScenarioConfig filtered_config = fast({"--procedure.servo_filter_time_s", "5e-4"});
+  ASSERT_EQ(filtered_config.cell.procedure.servo_filter_time_s, 5e-4);
+  auto program = [] { return ShearCell::shear_point_program(1600.0, 0.0, 0.0); };
+  ShearCell reference(filtered_config.cell);
+  reference.load(presheared());
+  reference.begin_program();
+  reference.run(program());
+  ASSERT_TRUE(std::isfinite(reference.state.servo_sigma_Pa));
+
+  ShearCell unfiltered(config_->cell);
+  unfiltered.load(presheared());
+  unfiltered.begin_program();
+  unfiltered.run(program());
+  EXPECT_NE(unfiltered.state.curve.lid_height_m, reference.state.curve.lid_height_m);
+
+  const fs::path ckpt = tmp("interrupted_filtered.h5");
+  std::atomic<bool> stop{false};
+  int samples = 0;
+  {
+    ShearCell first(filtered_config.cell);
+    first.load(presheared());
+    first.begin_program();
+    RunHooks hooks;
+    hooks.checkpoint = [&] { first.save(ckpt); };
+    hooks.interrupt = &stop;
+    hooks.on_sample = [&](const std::string& stage) {
+      if (stage == "shear" && ++samples == 3) stop = true;
+    };
+    EXPECT_THROW(first.run(program(), hooks), Interrupted);
+  }
+  ShearCell resumed(filtered_config.cell);
+  resumed.load(ckpt);
+  EXPECT_LT(resumed.state.curve.size(), reference.state.curve.size());
+  resumed.run(program());
+  EXPECT_EQ(resumed.state.curve.sigma_Pa, reference.state.curve.sigma_Pa);
+  EXPECT_EQ(resumed.state.curve.lid_height_m, reference.state.curve.lid_height_m);
+  EXPECT_EQ(resumed.sim.system.particles.position_m, reference.sim.system.particles.position_m);
+}
+
 // Quasi-static check (calibration-and-diagnosis.md §1.3): halving the shear velocity changes the preshear tau
 // (mean over the second half of a fixed 20 mm travel) and the peak tau_sh by less than 15 % at this size (the
 // demo-size fluctuation of tau is 5-10 %, see docs/replay.md).
@@ -252,6 +294,18 @@ TEST(ScenarioAnnularSector, PreshearGivesPositiveTorqueStressWithParticlesInside
     ASSERT_GT(r, 0.02 - 1e-4);
     ASSERT_LT(r, 0.034 + 1e-4);
   }
+}
+
+// The shipped quarter cell: its settings load, the thesis' time step passes the stability check at build, and the
+// bed has the particle count quoted in docs/replay.md (the full locus is a benchmark, bench/README.md).
+TEST(ScenarioAnnularSector, ShippedQuarterCellBuildsWithTheThesisTimeStepAndFilteredServo) {
+  const ScenarioConfig c = load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/quarter-cell.ini", {});
+  EXPECT_EQ(c.cell.procedure.servo_filter_time_s, 5e-4);
+  EXPECT_EQ(c.cell.procedure.servo_max_speed_m_s, 0.2);
+  ShearCell cell(c.cell);
+  cell.build();
+  EXPECT_DOUBLE_EQ(cell.sim.system.settings.dt_s, 8.19e-6);
+  EXPECT_EQ(cell.bed_particle_count(), 28800u);
 }
 
 // "After" (thesis eq 4.8/4.9): the relations give the thesis' calibrated sets (Table 4.9 / 5.4, model scale) and

@@ -385,8 +385,11 @@ void ShearCell::step_and_sample_(const Stage& st) {
   if (st.kind == StageKind::settle) {
     state.lid_velocity_m_s = 0.0;
   } else {
-    // Lid servo (shear_cell.hpp): speed proportional to the stress error of the last force evaluation.
-    const double v = -pr.servo_gain_m_Pa_s * (state.sigma_target_Pa - sigma_Pa());
+    // Lid servo (shear_cell.hpp): speed proportional to the stress error of the last force evaluation, or of
+    // its low-pass filtered value.
+    const bool filtered = pr.servo_filter_time_s > 0.0 && std::isfinite(state.servo_sigma_Pa);
+    const double seen = filtered ? state.servo_sigma_Pa : sigma_Pa();
+    const double v = -pr.servo_gain_m_Pa_s * (state.sigma_target_Pa - seen);
     state.lid_velocity_m_s = std::clamp(v, -pr.servo_max_speed_m_s, pr.servo_max_speed_m_s);
   }
   control_();
@@ -407,6 +410,10 @@ void ShearCell::step_and_sample_(const Stage& st) {
     }
   }
   const double sig = sigma_Pa();
+  if (pr.servo_filter_time_s > 0.0) {  // first-order low pass (exponential moving average), exact for a constant input
+    if (!std::isfinite(state.servo_sigma_Pa)) state.servo_sigma_Pa = sig;
+    else state.servo_sigma_Pa += (sig - state.servo_sigma_Pa) * (dt / (pr.servo_filter_time_s + dt));
+  }
   state.block_sigma += sig;
   state.block_tau += tau_Pa();
   state.block_error2 += (sig - state.sigma_target_Pa) * (sig - state.sigma_target_Pa);
@@ -610,6 +617,7 @@ void ShearCell::save(const std::filesystem::path& path) const {
     put(g, "stage_start_time_s", s.stage_start_time_s); put(g, "stage_start_displacement_m", s.stage_start_displacement_m);
     put(g, "displacement_m", s.displacement_m); put(g, "bottom_velocity_m_s", s.bottom_velocity_m_s);
     put(g, "lid_velocity_m_s", s.lid_velocity_m_s); put(g, "sigma_target_Pa", s.sigma_target_Pa);
+    put(g, "servo_sigma_Pa", s.servo_sigma_Pa);
     put(g, "block_start_s", s.block_start_s); put(g, "block_sigma", s.block_sigma); put(g, "block_tau", s.block_tau);
     put(g, "block_error2", s.block_error2); put(g, "block_count", s.block_count);
     put(g, "peak_smoothed_Pa", s.peak_smoothed_Pa); put(g, "peak_displacement_m", s.peak_displacement_m);
@@ -646,6 +654,7 @@ void ShearCell::load(const std::filesystem::path& path) {
   s.stage_start_time_s = d("stage_start_time_s"); s.stage_start_displacement_m = d("stage_start_displacement_m");
   s.displacement_m = d("displacement_m"); s.bottom_velocity_m_s = d("bottom_velocity_m_s");
   s.lid_velocity_m_s = d("lid_velocity_m_s"); s.sigma_target_Pa = d("sigma_target_Pa");
+  s.servo_sigma_Pa = h5::has_attr(g, "servo_sigma_Pa") ? d("servo_sigma_Pa") : std::numeric_limits<double>::quiet_NaN();
   s.block_start_s = d("block_start_s"); s.block_sigma = d("block_sigma"); s.block_tau = d("block_tau");
   s.block_error2 = d("block_error2"); s.block_count = i("block_count");
   s.peak_smoothed_Pa = d("peak_smoothed_Pa"); s.peak_displacement_m = d("peak_displacement_m");

@@ -27,8 +27,10 @@ struct LawTables {
 namespace detail {
 
 // Pairs of the particles [i0, i1). Serial (kBuffered = false): i's sum and j's half go straight into f/tq, in
-// the order of the loop. Buffered (threads): i's sum into own_*[i], j's half into pair_*[k]; gather_pairs then
-// adds them per particle in exactly the serial order, so both give the same bits (no FMA contraction: the
+// the order of the loop. Threads (kBuffered = true): a particle that only one thread's chunk contributes to is
+// written directly as well (that thread visits its owners in the serial order). For a "mixed" particle
+// (ForceScratch::mixed: contributions from two chunks) i's sum goes into own_*[i] and j's half into pair_*[k];
+// gather_pairs then adds them in exactly the serial order, so both give the same bits (no FMA contraction: the
 // halves are rounded into the buffer as the serial code rounds them before the subtraction; see CMakeLists).
 // flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per
 // contact); on the worker functions, not on compute_forces, whose OpenMP region is outlined into a new function.
@@ -51,6 +53,7 @@ template <class Law, bool kRecord, bool kBuffered>
   const std::int32_t* __restrict slot = s.pairs.in_slot.data();
   Vec3* __restrict own_f = fs.own_force_N.data();
   Vec3* __restrict own_t = fs.own_torque_Nm.data();
+  const std::uint8_t* __restrict mixed = fs.mixed.data();
   PairList& L = s.pairs;
   const std::int32_t* __restrict first = L.first.data();
   const std::int32_t* __restrict nj = L.j.data();
@@ -86,8 +89,10 @@ template <class Law, bool kRecord, bool kBuffered>
           hist[kk] = ContactHistory{};
           touching[kk] = 0;
           if constexpr (kBuffered) {
-            pf_j[slot[kk]] = Vec3::Zero();
-            pt_j[slot[kk]] = Vec3::Zero();
+            if (mixed[j]) {
+              pf_j[slot[kk]] = Vec3::Zero();
+              pt_j[slot[kk]] = Vec3::Zero();
+            }
           }
         }
         continue;
@@ -95,8 +100,10 @@ template <class Law, bool kRecord, bool kBuffered>
       const double dist = std::sqrt(r2);
       if (!(dist > 0.0)) {  // coincident centres: no defined normal (cannot arise from a valid state)
         if constexpr (kBuffered) {
-          pf_j[slot[kk]] = Vec3::Zero();
-          pt_j[slot[kk]] = Vec3::Zero();
+          if (mixed[j]) {
+            pf_j[slot[kk]] = Vec3::Zero();
+            pt_j[slot[kk]] = Vec3::Zero();
+          }
         }
         continue;
       }
@@ -120,7 +127,7 @@ template <class Law, bool kRecord, bool kBuffered>
       const PairForce pf = Law::compute(prm, k, hist[kk]);
       fi += pf.force_on_i_N;
       ti += pf.torque_on_i_Nm;
-      if constexpr (kBuffered) {
+      if (kBuffered && mixed[j]) {
         const auto q = static_cast<std::size_t>(slot[kk]);
         if (code && im.rotated) {
           pf_j[q] = im.rotation.transpose() * pf.force_on_i_N;
@@ -145,7 +152,7 @@ template <class Law, bool kRecord, bool kBuffered>
         rec.overlap_m[kk] = k.overlap_m;
       }
     }
-    if constexpr (kBuffered) {
+    if (kBuffered && mixed[i]) {
       own_f[i] = fi;
       own_t[i] = ti;
     } else {
@@ -155,11 +162,11 @@ template <class Law, bool kRecord, bool kBuffered>
   }
 }
 
-// Buffered pairs into f/tq for the particles [p0, p1), in the serial loop's order: halves from owners with a
-// smaller index (ascending k), then the particle's own sum, then halves from owners with a larger index.
+// Buffered pairs into f/tq for the mixed particles mixed_particles[m0, m1), in the serial loop's order: halves from
+// owners with a smaller index (ascending k), then the particle's own sum, then halves from owners with a larger index.
 // Slots of pairs out of contact hold +0: x - (+0) == x for every x, and a torque sum that starts at +0 (kick_drift,
 // clear_forces) can never be -0, so adding +0 leaves it unchanged too: the same bits as skipping the pair.
-inline void gather_pairs(System& s, std::size_t p0, std::size_t p1) {
+inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
   const PairList& L = s.pairs;
   const ForceScratch& fs = s.force_scratch;
   const std::int32_t* __restrict first = L.first.data();
@@ -171,7 +178,9 @@ inline void gather_pairs(System& s, std::size_t p0, std::size_t p1) {
   const Vec3* __restrict own_t = fs.own_torque_Nm.data();
   Vec3* __restrict f = s.particles.force_N.data();
   Vec3* __restrict tq = s.particles.torque_Nm.data();
-  for (std::size_t p = p0; p < p1; ++p) {
+  const std::int32_t* __restrict mixed_particles = fs.mixed_particles.data();
+  for (std::size_t m = m0; m < m1; ++m) {
+    const auto p = static_cast<std::size_t>(mixed_particles[m]);
     Vec3 fp = f[p], tp = tq[p];
     auto add = [&](std::int32_t b, std::int32_t e) {
       for (std::int32_t q = b; q < e; ++q) {
@@ -308,6 +317,30 @@ inline void make_chunks(System& s, int T) {
   }
 }
 
+// ForceScratch::mixed for the current chunks: a particle is mixed when the pairs of two chunks (owner i's own sum
+// counts for i's chunk) contribute to it. O(pairs), once per list and thread count.
+inline void mark_mixed(System& s, int T) {
+  ForceScratch& fs = s.force_scratch;
+  const PairList& L = s.pairs;
+  const std::size_t n = s.particles.size();
+  std::vector<std::int32_t> contributor(n, -1);
+  fs.mixed.assign(n, 0);
+  auto add = [&](std::size_t p, std::int32_t c) {
+    if (contributor[p] < 0) contributor[p] = c;
+    else if (contributor[p] != c) fs.mixed[p] = 1;
+  };
+  for (int c = 0; c < T; ++c)
+    for (std::size_t i = fs.pair_chunk[static_cast<std::size_t>(c)]; i < fs.pair_chunk[static_cast<std::size_t>(c) + 1]; ++i) {
+      if (L.first[i] == L.first[i + 1]) continue;
+      add(i, c);
+      for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) add(static_cast<std::size_t>(L.j[static_cast<std::size_t>(k)]), c);
+    }
+  fs.mixed_particles.clear();
+  for (std::size_t p = 0; p < n; ++p)
+    if (fs.mixed[p]) fs.mixed_particles.push_back(static_cast<std::int32_t>(p));
+  fs.mixed_threads = T;
+}
+
 }  // namespace detail
 
 template <class Law, bool kRecord>
@@ -336,17 +369,19 @@ void compute_forces(System& s, const LawTables<Law>& t) {
   } else {
     if (!s.pairs.incoming_valid()) s.pairs.build_incoming();
     ForceScratch& fs = s.force_scratch;
-    if (fs.generation != L.generation) {  // new list (or serial steps since): all slots "out of contact"
+    detail::make_chunks(s, T);
+    // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.
+    if (fs.generation != L.generation || fs.mixed_threads != T) {
       fs.pair_force_N.assign(L.size(), Vec3::Zero());
       fs.pair_torque_Nm.assign(L.size(), Vec3::Zero());
       fs.generation = L.generation;
+      detail::mark_mixed(s, T);
     }
     fs.own_force_N.resize(n);
     fs.own_torque_Nm.resize(n);
     fs.wall_force_N.resize(WL.size());
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
-    detail::make_chunks(s, T);
 #pragma omp parallel num_threads(T)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
@@ -355,8 +390,8 @@ void compute_forces(System& s, const LawTables<Law>& t) {
       const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
       detail::pair_range<Law, kRecord, true>(s, t, fs.pair_chunk[tid], fs.pair_chunk[hi]);
 #pragma omp barrier
-      const std::size_t p0 = n * tid / nt, p1 = n * (tid + 1) / nt;
-      detail::gather_pairs(s, p0, p1);
+      const std::size_t nm = fs.mixed_particles.size();
+      detail::gather_pairs(s, nm * tid / nt, nm * (tid + 1) / nt);
       // Wall contacts after all pairs of their particle (the serial order); chunks own whole particles.
 #pragma omp barrier
       detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi]);

@@ -28,6 +28,7 @@ struct ShearBoxPhase {
   double coordination_number = 0.0;    ///< at the end
   double kinetic_energy_J = 0.0;
   double cpu_time_s = 0.0;             ///< process CPU time (less sensitive to other load than wall time)
+  double mixed_fraction = 0.0;         ///< threads > 1: share of particles summed through the slots (force_loop.hpp)
 };
 
 struct ShearBoxResult {

@@ -147,6 +147,12 @@ struct ForceScratch {
   std::vector<Vec3> wall_force_N, wall_torque_Nm;   ///< [c]: reaction of wall contact c on its wall
   std::vector<std::uint8_t> wall_used;              ///< [c]: contact c was evaluated this step
   std::vector<std::size_t> pair_chunk, wall_chunk;  ///< thread t: [chunk[t], chunk[t+1])
+  /// [p]: p receives force from the pairs of more than one thread's chunk (its own sum included). Only these
+  /// particles go through the slots and the gather; every other particle is written by one thread only, in the
+  /// serial loop's order, so it is written directly. Valid for (generation, mixed_threads).
+  std::vector<std::uint8_t> mixed;
+  std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
+  int mixed_threads = 0;
 };
 
 /// Particle-wall candidates, sorted by particle index.

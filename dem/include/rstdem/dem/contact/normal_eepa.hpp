@@ -21,6 +21,7 @@
 // branches; LIGGGHTS's sqrt(4 m* k1/(1 + (pi/ln e)^2)) treats k1 [N/m^n] as a linear stiffness.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "rstdem/dem/contact/sub_model.hpp"
 #include "rstdem/dem/material.hpp"
@@ -38,7 +39,13 @@ struct Eepa {
     double pull_off_force_N = 0.0;          ///< f0, EDEM sign (<= 0 attractive)
     double surface_energy_J_m2 = 0.0;       ///< Delta gamma
     double damping_factor = 0.0;            ///< -2 sqrt(5/6) beta(e)
+    bool reports_adhesive_offset = false;   ///< Luding's friction reference needs k_adh delta^chi every step
   };
+
+  /// h.adhesive_stiffness below 0: k_adh of the current delta_p is not computed yet. It is computed only when the
+  /// force needs it (below the unloading line's zero) or the offset is asked for: on virgin loading delta_p moves
+  /// every step, and computing k_adh (a cbrt and a pow) there cost 15 % of an EEPA + type C step (bench/README.md).
+  static constexpr double kStaleAdhesiveStiffness = -1.0;
 
   static Params make_params(const PairMaterial& pm) {
     Params p;
@@ -51,6 +58,7 @@ struct Eepa {
     p.pull_off_force_N = pm.pull_off_force_N;
     p.surface_energy_J_m2 = pm.surface_energy_J_m2;
     p.damping_factor = restitution_damping_factor(pm.restitution);
+    p.reports_adhesive_offset = pm.friction_reference == FrictionReference::elastic_adhesive;
     return p;
   }
 
@@ -81,41 +89,60 @@ struct Eepa {
     return min_overlap > 0.0 ? f_min / std::pow(min_overlap, p.tensile_exponent) : 0.0;
   }
 
+  /// k_adh at the contact's delta_p (computes it if stale; tests and diagnostics read it through this).
+  static double current_adhesive_stiffness(const Params& p, const PairKinematics& k, const ContactHistory& h) {
+    if (h.adhesive_stiffness >= 0.0) return h.adhesive_stiffness;
+    const double k2 = unloading_stiffness(p, k.eff_radius_m);
+    return adhesive_stiffness(p, k2, h.plastic_overlap_m, k.radius_i_m, k.radius_j_m);
+  }
+
+  static double loading_stiffness(const Params& p, double r_star) {
+    return p.loading_prefactor_Pa * (p.hertzian ? std::sqrt(r_star) : std::pow(r_star, 2.0 - p.slope_exponent));
+  }
+  static double unloading_stiffness(const Params& p, double r_star) { return loading_stiffness(p, r_star) * p.unloading_ratio; }
+
   static NormalResponse compute(const Params& p, const PairKinematics& k, ContactHistory& h) {
     const double overlap = std::max(k.overlap_m, 0.0);
     const double r_star = k.eff_radius_m;
-    const double k1 = p.loading_prefactor_Pa * (p.hertzian ? std::sqrt(r_star) : std::pow(r_star, 2.0 - p.slope_exponent));
+    const double k1 = loading_stiffness(p, r_star);
     const double k2 = k1 * p.unloading_ratio;
     const double overlap_n = power_n(p, overlap);
-    const double overlap_chi = std::pow(overlap, p.tensile_exponent);
 
     double plastic = std::max(h.plastic_overlap_m, p.plastic_fraction * overlap);
-    double k_adh = plastic == h.plastic_overlap_m ? h.adhesive_stiffness
-                                                 : adhesive_stiffness(p, k2, plastic, k.radius_i_m, k.radius_j_m);
+    double k_adh = plastic == h.plastic_overlap_m ? h.adhesive_stiffness : kStaleAdhesiveStiffness;
     double unloading = k2 * (overlap_n - power_n(p, plastic));
-    double adhesive = -k_adh * overlap_chi;
-
-    // Reloading from the adhesive branch: re-anchor the unloading line at the previous (adhesive) point.
-    const double previous = h.previous_overlap_m;
-    // One explicit update per step through the last force point (previous, -k_adh prev^chi), so the force is
-    // continuous there; k_adh then follows the new delta_p. (LIGGGHTS repeats this update in a goto loop until
-    // the point is off the adhesive branch: that fixed-point iteration diverges for large chi, k_adh ~ dp^(1/2-chi).)
-    if (unloading < adhesive && overlap > previous && previous > 0.0) {
-      plastic = root_n(p, power_n(p, previous) + k_adh / k2 * std::pow(previous, p.tensile_exponent));
-      k_adh = adhesive_stiffness(p, k2, plastic, k.radius_i_m, k.radius_j_m);
-      unloading = k2 * (overlap_n - power_n(p, plastic));
-      adhesive = -k_adh * overlap_chi;
+    double hysteretic;
+    double adhesive_offset = std::numeric_limits<double>::quiet_NaN();  // not asked for: NaN, so a misuse shows
+    // Above the unloading line's zero the adhesive branch (<= 0) cannot win the max, and the reloading test below
+    // needs unloading < adhesive <= 0: skip k_adh and delta^chi there (same bits as computing them).
+    if (unloading >= 0.0 && !p.reports_adhesive_offset) {
+      hysteretic = std::min(k1 * overlap_n, unloading);
+    } else {
+      if (k_adh < 0.0) k_adh = adhesive_stiffness(p, k2, plastic, k.radius_i_m, k.radius_j_m);
+      const double overlap_chi = std::pow(overlap, p.tensile_exponent);
+      double adhesive = -k_adh * overlap_chi;
+      // Reloading from the adhesive branch: re-anchor the unloading line at the previous (adhesive) point.
+      const double previous = h.previous_overlap_m;
+      // One explicit update per step through the last force point (previous, -k_adh prev^chi), so the force is
+      // continuous there; k_adh then follows the new delta_p. (LIGGGHTS repeats this update in a goto loop until
+      // the point is off the adhesive branch: that fixed-point iteration diverges for large chi, k_adh ~ dp^(1/2-chi).)
+      if (unloading < adhesive && overlap > previous && previous > 0.0) {
+        plastic = root_n(p, power_n(p, previous) + k_adh / k2 * std::pow(previous, p.tensile_exponent));
+        k_adh = adhesive_stiffness(p, k2, plastic, k.radius_i_m, k.radius_j_m);
+        unloading = k2 * (overlap_n - power_n(p, plastic));
+        adhesive = -k_adh * overlap_chi;
+      }
+      hysteretic = std::min(k1 * overlap_n, std::max(unloading, adhesive));
+      adhesive_offset = -p.pull_off_force_N + k_adh * overlap_chi;
     }
 
-    const double hysteretic = std::min(k1 * overlap_n, std::max(unloading, adhesive));
     const double stiffness = overlap > 0.0 ? p.slope_exponent * k1 * overlap_n / overlap : 0.0;
     const double damping = p.damping_factor * std::sqrt(stiffness * k.eff_mass_kg) * k.overlap_rate_m_s;
 
     h.plastic_overlap_m = plastic;
     h.adhesive_stiffness = k_adh;
     h.previous_overlap_m = overlap;
-    return {p.pull_off_force_N + hysteretic + damping, stiffness, std::sqrt(r_star * overlap),
-            -p.pull_off_force_N + k_adh * overlap_chi};
+    return {p.pull_off_force_N + hysteretic + damping, stiffness, std::sqrt(r_star * overlap), adhesive_offset};
   }
 
   static double interaction_range_m(const Params&, double, double) { return 0.0; }

@@ -21,7 +21,8 @@ struct NormalResponse {
   double force_N = 0.0;              ///< total signed normal force incl. damping and adhesion, > 0 repulsive
   double stiffness_N_m = 0.0;        ///< S_n = dF/d(delta) of the elastic loading curve (2 E* sqrt(R* delta) for n = 1.5)
   double contact_radius_m = 0.0;     ///< a = sqrt(R* delta): Mindlin S_t = 8 G* a
-  double adhesive_offset_N = 0.0;    ///< >= 0: |F_n + offset| is Luding's friction reference (0 without adhesion)
+  double adhesive_offset_N = 0.0;    ///< >= 0: |F_n + offset| is Luding's friction reference (0 without adhesion;
+                                     ///< NaN from EEPA when the material does not use that reference: not computed)
 };
 
 /// EDEM Hertz-Mindlin damping (Tsuji et al. 1992): F_d = -2 sqrt(5/6) beta sqrt(S m*) v, beta = ln e / sqrt(ln^2 e + pi^2).

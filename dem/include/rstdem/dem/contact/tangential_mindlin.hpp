@@ -45,8 +45,11 @@ struct Mindlin {
     const double stiffness = p.stiffness_multiplier * 8.0 * p.eff_shear_modulus_Pa * nr.contact_radius_m;
     const Vec3 spring_force = -stiffness * spring;
     const double spring_magnitude = spring_force.norm();
-    const double limit =
-        p.friction_coefficient * std::abs(nr.force_N + p.adhesive_reference_weight * nr.adhesive_offset_N);
+    // The offset is only read for Luding's reference: EEPA leaves it NaN (uncomputed) otherwise.
+    const double reference = p.adhesive_reference_weight != 0.0
+                                 ? nr.force_N + p.adhesive_reference_weight * nr.adhesive_offset_N
+                                 : nr.force_N;
+    const double limit = p.friction_coefficient * std::abs(reference);
 
     Vec3 force;
     const bool sliding = spring_magnitude > limit;

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,10 @@ struct ProcedureSettings {
   double sample_interval_s = 2e-3;       ///< one curve sample = the mean over this much DEM time
   double servo_gain_m_Pa_s = 1e-4;       ///< lid speed per unit stress error
   double servo_max_speed_m_s = 0.05;
+  /// Time constant of the low-pass filter on the lid stress the servo sees (0: the instantaneous stress). The lid
+  /// force of a coarse bed comes in spikes; the clamped servo then tracks their median, not their mean, and the
+  /// mean sigma sits below the target (docs/replay.md, "Lid servo").
+  double servo_filter_time_s = 0.0;
   double settle_time_s = 0.03;           ///< gravity settling before compression (minimum)
   double settle_max_time_s = 0.3;
   double settle_speed_m_s = 0.01;        ///< settled when the rms particle speed falls below this
@@ -122,6 +127,9 @@ struct CellState {
   double bottom_velocity_m_s = 0.0;      ///< current signed speed of the bottom
   double lid_velocity_m_s = 0.0;
   double sigma_target_Pa = 0.0;
+  /// The filtered lid stress the servo acts on (servo_filter_time_s > 0); NaN until the first step with the filter
+  /// on, which starts it at the instantaneous stress (so a bed made without the filter loads without a jump).
+  double servo_sigma_Pa = std::numeric_limits<double>::quiet_NaN();
   // block accumulation of the current sample
   double block_start_s = 0.0, block_sigma = 0.0, block_tau = 0.0, block_error2 = 0.0;
   std::int64_t block_count = 0;
