@@ -142,31 +142,42 @@ TEST_F(ScenarioShearCell, BranchFromStoredBedEqualsStraightRunBitwise) {
   EXPECT_GT(aged_N, 0.0);
 }
 
-TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
-  ShearCell reference(config_->cell);
-  reference.load(presheared());
-  reference.begin_program();
-  reference.run(ShearCell::shear_point_program(1600.0, 8611.0, 0.0));
-
-  const fs::path ckpt = tmp("interrupted.h5");
+// Runs `program` from the presheared bed with `settings`, interrupted after `shear_samples` samples of the shear to
+// failure (checkpoint written by the interrupt hook), and resumes it from that checkpoint in a new cell.
+namespace {
+ShearCell interrupted_and_resumed(const CellConfig& settings, const fs::path& presheared_bed,
+                                  const std::vector<Stage>& program, int shear_samples, const fs::path& ckpt,
+                                  std::size_t uninterrupted_samples) {
   std::atomic<bool> stop{false};
   int samples = 0;
   {
-    ShearCell first(config_->cell);
-    first.load(presheared());
+    ShearCell first(settings);
+    first.load(presheared_bed);
     first.begin_program();
     RunHooks hooks;
     hooks.checkpoint = [&] { first.save(ckpt); };
     hooks.interrupt = &stop;
     hooks.on_sample = [&](const std::string& stage) {
-      if (stage == "shear" && ++samples == 4) stop = true;  // in the middle of the shear to failure
+      if (stage == "shear" && ++samples == shear_samples) stop = true;  // in the middle of the shear to failure
     };
-    EXPECT_THROW(first.run(ShearCell::shear_point_program(1600.0, 8611.0, 0.0), hooks), Interrupted);
+    EXPECT_THROW(first.run(program, hooks), Interrupted);
   }
-  ShearCell resumed(config_->cell);
+  ShearCell resumed(settings);
   resumed.load(ckpt);
-  EXPECT_LT(resumed.state.curve.size(), reference.state.curve.size());
-  resumed.run(ShearCell::shear_point_program(1600.0, 8611.0, 0.0));
+  EXPECT_LT(resumed.state.curve.size(), uninterrupted_samples);
+  resumed.run(program);
+  return resumed;
+}
+}  // namespace
+
+TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
+  const auto program = ShearCell::shear_point_program(1600.0, 8611.0, 0.0);
+  ShearCell reference(config_->cell);
+  reference.load(presheared());
+  reference.begin_program();
+  reference.run(program);
+  const ShearCell resumed =
+      interrupted_and_resumed(config_->cell, presheared(), program, 4, tmp("interrupted.h5"), reference.state.curve.size());
   EXPECT_EQ(resumed.state.curve.tau_Pa, reference.state.curve.tau_Pa);
   EXPECT_EQ(resumed.state.curve.time_s, reference.state.curve.time_s);
   EXPECT_EQ(resumed.sim.system.particles.position_m, reference.sim.system.particles.position_m);
@@ -177,38 +188,21 @@ TEST_F(ScenarioShearCell, ResumeAfterInterruptEqualsUninterruptedBitwise) {
 TEST_F(ScenarioShearCell, FilteredServoResumesBitwiseAndChangesTheLidMotion) {
   const ScenarioConfig filtered_config = fast({"--procedure.servo_filter_time_s", "5e-4"});
   ASSERT_EQ(filtered_config.cell.procedure.servo_filter_time_s, 5e-4);
-  auto program = [] { return ShearCell::shear_point_program(1600.0, 0.0, 0.0); };
+  const auto program = ShearCell::shear_point_program(1600.0, 0.0, 0.0);
   ShearCell reference(filtered_config.cell);
   reference.load(presheared());
   reference.begin_program();
-  reference.run(program());
+  reference.run(program);
   ASSERT_TRUE(std::isfinite(reference.state.servo_sigma_Pa));
 
   ShearCell unfiltered(config_->cell);
   unfiltered.load(presheared());
   unfiltered.begin_program();
-  unfiltered.run(program());
+  unfiltered.run(program);
   EXPECT_NE(unfiltered.state.curve.lid_height_m, reference.state.curve.lid_height_m);
 
-  const fs::path ckpt = tmp("interrupted_filtered.h5");
-  std::atomic<bool> stop{false};
-  int samples = 0;
-  {
-    ShearCell first(filtered_config.cell);
-    first.load(presheared());
-    first.begin_program();
-    RunHooks hooks;
-    hooks.checkpoint = [&] { first.save(ckpt); };
-    hooks.interrupt = &stop;
-    hooks.on_sample = [&](const std::string& stage) {
-      if (stage == "shear" && ++samples == 3) stop = true;
-    };
-    EXPECT_THROW(first.run(program(), hooks), Interrupted);
-  }
-  ShearCell resumed(filtered_config.cell);
-  resumed.load(ckpt);
-  EXPECT_LT(resumed.state.curve.size(), reference.state.curve.size());
-  resumed.run(program());
+  const ShearCell resumed = interrupted_and_resumed(filtered_config.cell, presheared(), program, 3,
+                                                    tmp("interrupted_filtered.h5"), reference.state.curve.size());
   EXPECT_EQ(resumed.state.curve.sigma_Pa, reference.state.curve.sigma_Pa);
   EXPECT_EQ(resumed.state.curve.lid_height_m, reference.state.curve.lid_height_m);
   EXPECT_EQ(resumed.sim.system.particles.position_m, reference.sim.system.particles.position_m);
