@@ -7,3 +7,6 @@ target_link_libraries(rstdem_dem PUBLIC rstdem_common Eigen3::Eigen Boost::progr
 # No FMA contraction (only matters with -march=native / RSTDEM_NATIVE): the threaded force loop rounds each
 # pair's half into a buffer, the serial loop into the sum; both must round the same (docs/dem-engine.md).
 target_compile_options(rstdem_dem PUBLIC -ffp-contract=off)
+# sqrt without errno and no user-visible FP traps (nothing reads errno or the FP flags): lets the contact lanes'
+# square roots vectorise and their selects be if-converted (contact/lanes.hpp). Neither changes a result.
+target_compile_options(rstdem_dem PUBLIC -fno-math-errno -fno-trapping-math)

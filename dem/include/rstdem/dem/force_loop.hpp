@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "rstdem/dem/mesh.hpp"
+#include "rstdem/dem/pair_batch.hpp"
 #include "rstdem/dem/system.hpp"
 
 namespace rstdem::dem {
@@ -26,8 +27,10 @@ struct LawTables {
 
 namespace detail {
 
-// Pairs of the particles [i0, i1). Serial (kBuffered = false): i's sum and j's half go straight into f/tq, in
-// the order of the loop. Threads (kBuffered = true): a particle that only one thread's chunk contributes to is
+// Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 tests the entries of a
+// block of owners and appends the touching ones, pass 2 evaluates the law for the whole batch, pass 3 applies the
+// forces in the order of the one-pair-at-a-time loop. Serial (kBuffered = false): i's sum and j's half go
+// straight into f/tq. Threads (kBuffered = true): a particle that only one thread's chunk contributes to is
 // written directly as well (that thread visits its owners in the serial order). For a "mixed" particle
 // (ForceScratch::mixed: contributions from two chunks) i's sum goes into own_*[i] and j's half into pair_*[k];
 // gather_pairs then adds them in exactly the serial order, so both give the same bits (no FMA contraction: the
@@ -35,7 +38,7 @@ namespace detail {
 // flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per
 // contact); on the worker functions, not on compute_forces, whose OpenMP region is outlined into a new function.
 template <class Law, bool kRecord, bool kBuffered>
-[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, std::size_t i0, std::size_t i1) {
+[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, PairBatch& B, std::size_t i0, std::size_t i1) {
   using contact::PairForce;
   using contact::PairKinematics;
   Particles& P = s.particles;
@@ -65,99 +68,206 @@ template <class Law, bool kRecord, bool kBuffered>
   const typename Law::Params* pp = t.particle_pair.data();
   ContactRecord& rec = s.record;
 
-  PairKinematics k;
-  k.dt_s = s.settings.dt_s;
-  for (std::size_t i = i0; i < i1; ++i) {
-    const std::int32_t kb = first[i], ke = first[i + 1];
-    if (kb == ke) continue;
-    const Vec3 xi = x[i], vi = v[i], wi = w[i];
-    const double ri = rad[i], mi = mass[i];
-    const typename Law::Params* pp_i = pp + mat[i] * M;
-    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-    for (std::int32_t kk = kb; kk < ke; ++kk) {
-      const auto j = static_cast<std::size_t>(nj[kk]);
-      const std::uint8_t code = img[kk];
-      const ImageTransform& im = images[code];
-      const Vec3 xj = code ? im.apply(x[j]) : x[j];
-      const Vec3 d = xi - xj;
-      const double r2 = d.squaredNorm();
-      const double rj = rad[j];
-      const typename Law::Params& prm = pp_i[mat[j]];
-      const double cut = ri + rj + Law::interaction_range_m(prm, ri, rj);
-      if (r2 >= cut * cut) {
-        if (touching[kk]) {
-          hist[kk] = ContactHistory{};
-          touching[kk] = 0;
-          if constexpr (kBuffered) {
-            if (mixed[j]) {
-              pf_j[slot[kk]] = Vec3::Zero();
-              pt_j[slot[kk]] = Vec3::Zero();
-            }
-          }
-        }
-        continue;
-      }
-      const double dist = std::sqrt(r2);
-      if (!(dist > 0.0)) {  // coincident centres: no defined normal (cannot arise from a valid state)
-        if constexpr (kBuffered) {
-          if (mixed[j]) {
-            pf_j[slot[kk]] = Vec3::Zero();
-            pt_j[slot[kk]] = Vec3::Zero();
-          }
-        }
-        continue;
-      }
-      const Vec3 nrm = d * (1.0 / dist);
-      Vec3 vj = v[j], wj = w[j];
-      if (code && im.rotated) {
-        vj = im.rotation * vj;
-        wj = im.rotation * wj;
-      }
-      k.normal = nrm;
-      k.overlap_m = ri + rj - dist;
-      k.rel_velocity_m_s = vi - vj - (ri * wi + rj * wj).cross(nrm);
-      k.overlap_rate_m_s = -k.rel_velocity_m_s.dot(nrm);
-      k.rel_angular_velocity_rad_s = wi - wj;
-      k.radius_i_m = ri;
-      k.radius_j_m = rj;
-      k.eff_radius_m = ri * rj / (ri + rj);
-      const double mj = mass[j];
-      k.eff_mass_kg = mi * mj / (mi + mj);
-      touching[kk] = 1;
-      const PairForce pf = Law::compute(prm, k, hist[kk]);
-      fi += pf.force_on_i_N;
-      ti += pf.torque_on_i_Nm;
-      if (kBuffered && mixed[j]) {
-        const auto q = static_cast<std::size_t>(slot[kk]);
-        if (code && im.rotated) {
-          pf_j[q] = im.rotation.transpose() * pf.force_on_i_N;
-          pt_j[q] = im.rotation.transpose() * pf.torque_on_j_Nm;
-        } else {
-          pf_j[q] = pf.force_on_i_N;
-          pt_j[q] = pf.torque_on_j_Nm;
-        }
-      } else {
-        if (code && im.rotated) {
-          f[j] -= im.rotation.transpose() * pf.force_on_i_N;
-          tq[j] += im.rotation.transpose() * pf.torque_on_j_Nm;
-        } else {
-          f[j] -= pf.force_on_i_N;
-          tq[j] += pf.torque_on_j_Nm;
-        }
-      }
-      if constexpr (kRecord) {
-        rec.force_on_i_N[kk] = pf.force_on_i_N;
-        rec.normal_force_N[kk] = pf.normal_force_N;
-        rec.tangential_force_N[kk] = pf.tangential_force_N;
-        rec.overlap_m[kk] = k.overlap_m;
+  // A batch closes at the first owner boundary at or after kBatchPairs touching pairs (about 30 kB of buffers,
+  // within L1), so it holds at most kBatchPairs - 1 + the largest owner's entry count.
+  constexpr std::int32_t kBatchPairs = 128;
+  std::int32_t max_entries = 0;
+  for (std::size_t i = i0; i < i1; ++i) max_entries = std::max(max_entries, first[i + 1] - first[i]);
+  B.reserve(static_cast<std::size_t>(kBatchPairs + max_entries));
+  PairInput* __restrict in = B.input.data();
+  contact::ContactLanes lanes = B.lanes.view(0, s.settings.dt_s);
+  lanes.want_tangential_magnitude = kRecord;
+
+  auto clear_slot = [&](std::size_t j, std::int32_t kk) {
+    if constexpr (kBuffered) {
+      if (mixed[j]) {
+        pf_j[slot[kk]] = Vec3::Zero();
+        pt_j[slot[kk]] = Vec3::Zero();
       }
     }
-    if (kBuffered && mixed[i]) {
-      own_f[i] = fi;
-      own_t[i] = ti;
-    } else {
-      f[i] += fi;
-      tq[i] += ti;
+  };
+
+  const double dt = s.settings.dt_s;
+  std::size_t i = i0;
+  while (i < i1) {
+    // Pass 1: neighbour test; touching entries into the batch, separated ones lose their history.
+    const std::size_t block_begin = i;
+    std::int32_t nb = 0;
+    for (; i < i1 && nb < kBatchPairs; ++i) {
+      const std::int32_t kb = first[i], ke = first[i + 1];
+      if (kb == ke) continue;
+      const Vec3 xi = x[i], vi = v[i], wi = w[i];
+      const double ri = rad[i], mi = mass[i];
+      const std::int32_t mat_row = mat[i] * M;
+      for (std::int32_t kk = kb; kk < ke; ++kk) {
+        const auto j = static_cast<std::size_t>(nj[kk]);
+        const std::uint8_t code = img[kk];
+        const ImageTransform& im = images[code];
+        const Vec3 xj = code ? im.apply(x[j]) : x[j];
+        const Vec3 d = xi - xj;
+        const double r2 = d.squaredNorm();
+        const double rj = rad[j];
+        const std::int32_t pidx = mat_row + mat[j];
+        const double cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
+        // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every entry
+        // is written into slot nb, and nb only advances for a touching one. r2 == 0 (coincident centres: no
+        // defined normal; cannot arise from a valid state) is skipped, as at separation but keeping the history.
+        const bool near = r2 < cut * cut && r2 > 0.0;
+        if (!near && (touching[kk] || !(r2 > 0.0))) {  // rare: a contact ends (or coincident centres)
+          if (r2 > 0.0) {
+            hist[kk] = ContactHistory{};
+            touching[kk] = 0;
+          }
+          clear_slot(j, kk);
+        }
+        touching[kk] |= static_cast<std::uint8_t>(near);
+        Vec3 vj = v[j], wj = w[j];
+        if (code && im.rotated) {
+          vj = im.rotation * vj;
+          wj = im.rotation * wj;
+        }
+        PairInput& r = in[nb];
+        r.entry = kk;
+        r.params = pidx;
+        r.dx = d.x(), r.dy = d.y(), r.dz = d.z(), r.r2 = r2;
+        r.vi[0] = vi.x(), r.vi[1] = vi.y(), r.vi[2] = vi.z();
+        r.vj[0] = vj.x(), r.vj[1] = vj.y(), r.vj[2] = vj.z();
+        r.wi[0] = wi.x(), r.wi[1] = wi.y(), r.wi[2] = wi.z();
+        r.wj[0] = wj.x(), r.wj[1] = wj.y(), r.wj[2] = wj.z();
+        r.ri = ri, r.rj = rj, r.mi = mi, r.mj = mass[j];
+        if constexpr (Law::has_batch) {
+          // the history here, where its loads overlap with the neighbour tests
+          const ContactHistory& h = hist[kk];
+          r.spring[0] = h.tangential_spring_m[0], r.spring[1] = h.tangential_spring_m[1];
+          r.spring[2] = h.tangential_spring_m[2];
+          r.rolling[0] = h.rolling_torque_Nm[0], r.rolling[1] = h.rolling_torque_Nm[1];
+          r.rolling[2] = h.rolling_torque_Nm[2];
+          r.plastic_overlap = h.plastic_overlap_m, r.previous_overlap = h.previous_overlap_m;
+          r.adhesive_stiffness = h.adhesive_stiffness;
+        }
+        nb += near;
+      }
+    }
+    const std::size_t block_end = i;
+
+    // Pass 2: kinematics in lanes (the operations of the one-pair loop: same bits), then the law, either in lanes
+    // (Law::has_batch, one material pair in the batch) or one contact after the other.
+    contact::ContactLanes c = lanes;
+    c.n = nb;
+#pragma omp simd
+    for (std::int32_t b = 0; b < nb; ++b) {
+      const PairInput& r = in[b];
+      const double dist = std::sqrt(r.r2);
+      const double inv_dist = 1.0 / dist;
+      const double nx = r.dx * inv_dist, ny = r.dy * inv_dist, nz = r.dz * inv_dist;
+      const double ri = r.ri, rj = r.rj, mi = r.mi, mj = r.mj;
+      // (ri w_i + rj w_j) x n, then v_i - v_j minus it
+      const double ux = ri * r.wi[0] + rj * r.wj[0], uy = ri * r.wi[1] + rj * r.wj[1], uz = ri * r.wi[2] + rj * r.wj[2];
+      const double vx = r.vi[0] - r.vj[0] - (uy * nz - uz * ny);
+      const double vy = r.vi[1] - r.vj[1] - (uz * nx - ux * nz);
+      const double vz = r.vi[2] - r.vj[2] - (ux * ny - uy * nx);
+      c.nx[b] = nx, c.ny[b] = ny, c.nz[b] = nz;
+      c.overlap[b] = ri + rj - dist;
+      c.vx[b] = vx, c.vy[b] = vy, c.vz[b] = vz;
+      c.overlap_rate[b] = -(vx * nx + vy * ny + vz * nz);
+      c.wx[b] = r.wi[0] - r.wj[0], c.wy[b] = r.wi[1] - r.wj[1], c.wz[b] = r.wi[2] - r.wj[2];
+      c.ri[b] = ri, c.rj[b] = rj;
+      c.r_eff[b] = ri * rj / (ri + rj);
+      c.m_eff[b] = mi * mj / (mi + mj);
+      if constexpr (Law::has_batch) {
+        c.spring_x[b] = r.spring[0], c.spring_y[b] = r.spring[1], c.spring_z[b] = r.spring[2];
+        c.rolling_x[b] = r.rolling[0], c.rolling_y[b] = r.rolling[1], c.rolling_z[b] = r.rolling[2];
+        c.plastic_overlap[b] = r.plastic_overlap, c.previous_overlap[b] = r.previous_overlap;
+        c.adhesive_stiffness[b] = r.adhesive_stiffness;
+      }
+    }
+    bool in_lanes = false;
+    if constexpr (Law::has_batch) {
+      in_lanes = nb > 0 && std::all_of(in, in + nb, [&](const PairInput& r) { return r.params == in[0].params; });
+      if (in_lanes) {
+        Law::compute_batch(pp[in[0].params], c);  // history fields gathered in pass 1, stored back in pass 3
+      }
+    }
+    if (!in_lanes) {
+      PairKinematics k;
+      k.dt_s = dt;
+      for (std::int32_t b = 0; b < nb; ++b) {
+        k.normal = Vec3(c.nx[b], c.ny[b], c.nz[b]);
+        k.overlap_m = c.overlap[b];
+        k.rel_velocity_m_s = Vec3(c.vx[b], c.vy[b], c.vz[b]);
+        k.overlap_rate_m_s = c.overlap_rate[b];
+        k.rel_angular_velocity_rad_s = Vec3(c.wx[b], c.wy[b], c.wz[b]);
+        k.radius_i_m = c.ri[b];
+        k.radius_j_m = c.rj[b];
+        k.eff_radius_m = c.r_eff[b];
+        k.eff_mass_kg = c.m_eff[b];
+        const PairForce pf = Law::compute(pp[in[b].params], k, hist[in[b].entry]);
+        c.fx[b] = pf.force_on_i_N.x(), c.fy[b] = pf.force_on_i_N.y(), c.fz[b] = pf.force_on_i_N.z();
+        c.tix[b] = pf.torque_on_i_Nm.x(), c.tiy[b] = pf.torque_on_i_Nm.y(), c.tiz[b] = pf.torque_on_i_Nm.z();
+        c.tjx[b] = pf.torque_on_j_Nm.x(), c.tjy[b] = pf.torque_on_j_Nm.y(), c.tjz[b] = pf.torque_on_j_Nm.z();
+        c.normal_force[b] = pf.normal_force_N;
+        c.tangential_force[b] = pf.tangential_force_N;
+      }
+    }
+
+    // Pass 3: the forces in the serial order (owner by owner, its entries ascending, then the owner's sum).
+    std::int32_t b = 0;
+    for (std::size_t o = block_begin; o < block_end; ++o) {
+      const std::int32_t kb = first[o], ke = first[o + 1];
+      if (kb == ke) continue;
+      Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+      for (; b < nb && in[b].entry < ke; ++b) {
+        const std::int32_t kk = in[b].entry;
+        const auto j = static_cast<std::size_t>(nj[kk]);
+        const std::uint8_t code = img[kk];
+        const ImageTransform& im = images[code];
+        if constexpr (Law::has_batch) {
+          if (in_lanes) {
+            ContactHistory& h = hist[kk];
+            h.tangential_spring_m[0] = c.spring_x[b], h.tangential_spring_m[1] = c.spring_y[b];
+            h.tangential_spring_m[2] = c.spring_z[b];
+            h.rolling_torque_Nm[0] = c.rolling_x[b], h.rolling_torque_Nm[1] = c.rolling_y[b];
+            h.rolling_torque_Nm[2] = c.rolling_z[b];
+            h.plastic_overlap_m = c.plastic_overlap[b], h.previous_overlap_m = c.previous_overlap[b];
+            h.adhesive_stiffness = c.adhesive_stiffness[b];
+          }
+        }
+        const Vec3 force(c.fx[b], c.fy[b], c.fz[b]);
+        const Vec3 torque_j(c.tjx[b], c.tjy[b], c.tjz[b]);
+        fi += force;
+        ti += Vec3(c.tix[b], c.tiy[b], c.tiz[b]);
+        if (kBuffered && mixed[j]) {
+          const auto q = static_cast<std::size_t>(slot[kk]);
+          if (code && im.rotated) {
+            pf_j[q] = im.rotation.transpose() * force;
+            pt_j[q] = im.rotation.transpose() * torque_j;
+          } else {
+            pf_j[q] = force;
+            pt_j[q] = torque_j;
+          }
+        } else {
+          if (code && im.rotated) {
+            f[j] -= im.rotation.transpose() * force;
+            tq[j] += im.rotation.transpose() * torque_j;
+          } else {
+            f[j] -= force;
+            tq[j] += torque_j;
+          }
+        }
+        if constexpr (kRecord) {
+          rec.force_on_i_N[kk] = force;
+          rec.normal_force_N[kk] = c.normal_force[b];
+          rec.tangential_force_N[kk] = c.tangential_force[b];
+          rec.overlap_m[kk] = c.overlap[b];
+        }
+      }
+      if (kBuffered && mixed[o]) {
+        own_f[o] = fi;
+        own_t[o] = ti;
+      } else {
+        f[o] += fi;
+        tq[o] += ti;
+      }
     }
   }
 }
@@ -364,7 +474,8 @@ void compute_forces(System& s, const LawTables<Law>& t) {
   // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
   if (T <= 1) {
     s.force_scratch.generation = ~std::uint64_t{0};  // the slots are not maintained by the serial loop
-    detail::pair_range<Law, kRecord, false>(s, t, 0, n);
+    if (s.force_scratch.batches.empty()) s.force_scratch.batches.resize(1);
+    detail::pair_range<Law, kRecord, false>(s, t, s.force_scratch.batches[0], 0, n);
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
   } else {
     if (!s.pairs.incoming_valid()) s.pairs.build_incoming();
@@ -382,13 +493,14 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     fs.wall_force_N.resize(WL.size());
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
+    if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
 #pragma omp parallel num_threads(T)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
       const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
-      detail::pair_range<Law, kRecord, true>(s, t, fs.pair_chunk[tid], fs.pair_chunk[hi]);
+      detail::pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
 #pragma omp barrier
       const std::size_t nm = fs.mixed_particles.size();
       detail::gather_pairs(s, nm * tid / nt, nm * (tid + 1) / nt);

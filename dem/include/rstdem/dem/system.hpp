@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "rstdem/dem/contact/pair.hpp"
+#include "rstdem/dem/pair_batch.hpp"
 
 namespace rstdem::dem {
 
@@ -153,6 +154,7 @@ struct ForceScratch {
   std::vector<std::uint8_t> mixed;
   std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
   int mixed_threads = 0;
+  std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
 };
 
 /// Particle-wall candidates, sorted by particle index.

@@ -13,6 +13,7 @@
 // new normal policy wrapping the existing one (normal::WithLiquidBridge<normal::Eepa>), so no inner loop changes.
 #include "rstdem/dem/contact/normal_eepa.hpp"
 #include "rstdem/dem/contact/normal_hertz.hpp"
+#include "rstdem/dem/contact/lanes.hpp"
 #include "rstdem/dem/contact/pair.hpp"
 #include "rstdem/dem/contact/rolling_none.hpp"
 #include "rstdem/dem/contact/rolling_type_c.hpp"
@@ -48,6 +49,29 @@ struct ContactLaw {
     Tangential::apply(p.tangential, k, normal, h, out);
     Rolling::apply(p.rolling, k, normal, h, out);
     return out;
+  }
+
+  /// All three sub-models have a batch form (lanes.hpp): the engine evaluates touching pairs in SIMD lanes.
+  static constexpr bool has_batch = requires(const Params& p, const ContactLanes& c) {
+    Normal::compute_batch(p.normal, c);
+    Tangential::apply_batch(p.tangential, c);
+    Rolling::apply_batch(p.rolling, c);
+  };
+
+  /// compute() for c.n contacts in lanes, same bits per lane (tests/dem/contact_lanes_test.cpp).
+  static void compute_batch(const Params& p, const ContactLanes& lanes)
+    requires has_batch
+  {
+    const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
+    Normal::compute_batch(p.normal, c);
+#pragma omp simd
+    for (std::int32_t b = 0; b < c.n; ++b) {
+      c.fx[b] = c.normal_force[b] * c.nx[b], c.fy[b] = c.normal_force[b] * c.ny[b], c.fz[b] = c.normal_force[b] * c.nz[b];
+      c.tix[b] = 0.0, c.tiy[b] = 0.0, c.tiz[b] = 0.0, c.tjx[b] = 0.0, c.tjy[b] = 0.0, c.tjz[b] = 0.0;
+      c.tangential_force[b] = 0.0;
+    }
+    Tangential::apply_batch(p.tangential, c);
+    Rolling::apply_batch(p.rolling, c);
   }
 
   /// Interaction range beyond touching (0 for the core laws; > 0 for e.g. liquid bridges): the engine calls

@@ -23,6 +23,7 @@
 #include <cmath>
 #include <limits>
 
+#include "rstdem/dem/contact/lanes.hpp"
 #include "rstdem/dem/contact/sub_model.hpp"
 #include "rstdem/dem/material.hpp"
 
@@ -144,6 +145,65 @@ struct Eepa {
     h.adhesive_stiffness = k_adh;
     h.previous_overlap_m = overlap;
     return {p.pull_off_force_N + hysteretic + damping, stiffness, std::sqrt(r_star * overlap), adhesive_offset};
+  }
+
+  /// compute() for c.n contacts in SIMD lanes (lanes.hpp). The lanes take the common path (n = 1.5, no Luding
+  /// offset, above the unloading line's zero: no cbrt, no pow) with compute()'s operations; the other lanes (the
+  /// adhesive branch, reloading, n != 1.5) are marked and then computed one by one by compute() itself.
+  static void compute_batch(const Params& p, const ContactLanes& lanes) {
+    const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
+    const bool lanes_possible = p.hertzian && !p.reports_adhesive_offset;
+    const double quiet_nan = std::numeric_limits<double>::quiet_NaN();
+    const Params q = p;  // in a local: the lane stores could alias p
+#pragma omp simd
+    for (std::int32_t b = 0; b < c.n; ++b) {
+      const double overlap = lane_max(c.overlap[b], 0.0);
+      const double r_star = c.r_eff[b];
+      const double k1 = q.loading_prefactor_Pa * std::sqrt(r_star);
+      const double k2 = k1 * q.unloading_ratio;
+      const double overlap_n = overlap * std::sqrt(overlap);
+      const double stored_plastic = c.plastic_overlap[b], stored_k_adh = c.adhesive_stiffness[b];
+      c.scratch_a[b] = stored_plastic, c.scratch_b[b] = stored_k_adh, c.scratch_c[b] = c.previous_overlap[b];
+      const double plastic = lane_max(stored_plastic, q.plastic_fraction * overlap);
+      const double k_adh = lane_select(plastic == stored_plastic, stored_k_adh, kStaleAdhesiveStiffness);
+      const double unloading = k2 * (overlap_n - plastic * std::sqrt(plastic));
+      const bool lane = lanes_possible && unloading >= 0.0;
+      const double hysteretic = lane_min(k1 * overlap_n, unloading);
+      const double stiffness = lane_select(overlap > 0.0, q.slope_exponent * k1 * overlap_n / overlap, 0.0);
+      const double damping = q.damping_factor * std::sqrt(stiffness * c.m_eff[b]) * c.overlap_rate[b];
+      c.scalar_lane[b] = lane_select(lane, 0.0, 1.0);
+      c.normal_force[b] = q.pull_off_force_N + hysteretic + damping;
+      c.normal_stiffness[b] = stiffness;
+      c.contact_radius[b] = std::sqrt(r_star * overlap);
+      c.adhesive_offset[b] = quiet_nan;
+      c.plastic_overlap[b] = plastic, c.adhesive_stiffness[b] = k_adh, c.previous_overlap[b] = overlap;
+    }
+    for (std::int32_t b = 0; b < c.n; ++b) {
+      if (c.scalar_lane[b] == 0.0) continue;
+      PairKinematics k;
+      k.normal = Vec3(c.nx[b], c.ny[b], c.nz[b]);
+      k.overlap_m = c.overlap[b];
+      k.overlap_rate_m_s = c.overlap_rate[b];
+      k.rel_velocity_m_s = Vec3(c.vx[b], c.vy[b], c.vz[b]);
+      k.rel_angular_velocity_rad_s = Vec3(c.wx[b], c.wy[b], c.wz[b]);
+      k.radius_i_m = c.ri[b];
+      k.radius_j_m = c.rj[b];
+      k.eff_radius_m = c.r_eff[b];
+      k.eff_mass_kg = c.m_eff[b];
+      k.dt_s = c.dt_s;
+      ContactHistory h;  // the history the lane started from (scratch)
+      h.plastic_overlap_m = c.scratch_a[b];
+      h.adhesive_stiffness = c.scratch_b[b];
+      h.previous_overlap_m = c.scratch_c[b];
+      const NormalResponse r = compute(p, k, h);
+      c.normal_force[b] = r.force_N;
+      c.normal_stiffness[b] = r.stiffness_N_m;
+      c.contact_radius[b] = r.contact_radius_m;
+      c.adhesive_offset[b] = r.adhesive_offset_N;
+      c.plastic_overlap[b] = h.plastic_overlap_m;
+      c.previous_overlap[b] = h.previous_overlap_m;
+      c.adhesive_stiffness[b] = h.adhesive_stiffness;
+    }
   }
 
   static double interaction_range_m(const Params&, double, double) { return 0.0; }

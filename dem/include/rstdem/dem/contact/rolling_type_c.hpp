@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "rstdem/dem/contact/lanes.hpp"
 #include "rstdem/dem/contact/sub_model.hpp"
 #include "rstdem/dem/material.hpp"
 
@@ -60,6 +61,60 @@ struct TypeC {
     }
     out.torque_on_i_Nm += torque;
     out.torque_on_j_Nm -= torque;
+  }
+
+  /// apply() for c.n contacts in SIMD lanes (lanes.hpp: same operations, same bits). I_r is evaluated in every
+  /// lane (a select, not a branch) and used only where the spring is below its limit.
+  static void apply_batch(const Params& p, const ContactLanes& lanes) {
+    const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
+    const double stiffness_factor = 2.25 * p.rolling_friction * p.rolling_friction;
+    const double damping_factor = p.damping_ratio * 2.0;
+    const double rolling_friction = p.rolling_friction;  // in a local: the lane stores could alias p
+    const double dt = c.dt_s;
+#pragma omp simd
+    for (std::int32_t b = 0; b < c.n; ++b) {
+      const double nx = c.nx[b], ny = c.ny[b], nz = c.nz[b];
+      double mx = c.rolling_x[b], my = c.rolling_y[b], mz = c.rolling_z[b];
+      const double stored = std::sqrt(mx * mx + my * my + mz * mz);
+      const double m_n = mx * nx + my * ny + mz * nz;
+      mx = mx - m_n * nx, my = my - m_n * ny, mz = mz - m_n * nz;
+      const double projected = std::sqrt(mx * mx + my * my + mz * mz);
+      const double restore = lane_select(projected > 0.0, stored / projected, 0.0);
+      mx = mx * restore, my = my * restore, mz = mz * restore;
+
+      const double wx = c.wx[b], wy = c.wy[b], wz = c.wz[b];
+      const double w_n = wx * nx + wy * ny + wz * nz;
+      const double rwx = wx - w_n * nx, rwy = wy - w_n * ny, rwz = wz - w_n * nz;
+      const double r_star = c.r_eff[b];
+      const double stiffness = stiffness_factor * r_star * r_star * c.normal_stiffness[b];
+      const double step = stiffness * dt;
+      mx = mx - step * rwx, my = my - step * rwy, mz = mz - step * rwz;
+
+      const double limit = rolling_friction * r_star * std::abs(c.normal_force[b]);
+      const double magnitude = std::sqrt(mx * mx + my * my + mz * mz);
+      const bool at_limit = magnitude > limit;
+      const double clip = limit / magnitude;
+
+      // equivalent_inertia_kg_m2, lane-wise
+      const double ri = c.ri[b], rj = c.rj[b];
+      const bool wall = !std::isfinite(rj);
+      const double ratio = ri / rj;
+      const double ratio3 = lane_select(wall, 0.0, ratio * ratio * ratio);
+      const double mass_i = c.m_eff[b] * (1.0 + ratio3);
+      const double inv_i = 1.0 / (1.4 * mass_i * ri * ri);
+      const double inv_j = lane_select(wall, 0.0, 1.0 / (1.4 * c.m_eff[b] * (1.0 + 1.0 / ratio3) * rj * rj));
+      const double inertia = 1.0 / (inv_i + inv_j);
+      const double damping = damping_factor * std::sqrt(inertia * stiffness);
+      c.scratch_a[b] = damping;  // an unconditional use, as in Mindlin::apply_lanes
+
+      mx = lane_select(at_limit, mx * clip, mx), my = lane_select(at_limit, my * clip, my), mz = lane_select(at_limit, mz * clip, mz);
+      const double tx = lane_select(at_limit, mx, mx - damping * rwx);
+      const double ty = lane_select(at_limit, my, my - damping * rwy);
+      const double tz = lane_select(at_limit, mz, mz - damping * rwz);
+      c.rolling_x[b] = mx, c.rolling_y[b] = my, c.rolling_z[b] = mz;
+      c.tix[b] = c.tix[b] + tx, c.tiy[b] = c.tiy[b] + ty, c.tiz[b] = c.tiz[b] + tz;
+      c.tjx[b] = c.tjx[b] - tx, c.tjy[b] = c.tjy[b] - ty, c.tjz[b] = c.tjz[b] - tz;
+    }
   }
 };
 

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>  // cross()
 #include <cmath>
 
+#include "rstdem/dem/contact/lanes.hpp"
 #include "rstdem/dem/contact/sub_model.hpp"
 #include "rstdem/dem/material.hpp"
 
@@ -68,6 +69,69 @@ struct Mindlin {
     out.torque_on_j_Nm -= lever_j * n_cross_f;
     out.tangential_force_N = force.norm();
     out.sliding = sliding;
+  }
+
+  /// apply() for c.n contacts in SIMD lanes (lanes.hpp): the same operations in the same order as apply() with
+  /// Eigen's 3-vector reductions ((x + y) + z); the sliding branch becomes a per-lane select.
+  static void apply_batch(const Params& p, const ContactLanes& lanes) {
+    // Luding's reference reads the offset; a load under a select is not if-converted, so two loop instances.
+    // (The same for the recording steps' |F_t|: an invariant flag in the loop stops the vectoriser.)
+    const bool luding = p.adhesive_reference_weight != 0.0;
+    if (lanes.want_tangential_magnitude) luding ? apply_lanes<true, true>(p, lanes) : apply_lanes<false, true>(p, lanes);
+    else luding ? apply_lanes<true, false>(p, lanes) : apply_lanes<false, false>(p, lanes);
+  }
+
+  template <bool kLuding, bool kMagnitude>
+  static void apply_lanes(const Params& p, const ContactLanes& lanes) {
+    const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
+    const double stiffness_per_radius = p.stiffness_multiplier * 8.0 * p.eff_shear_modulus_Pa;
+    const double dt = c.dt_s;
+    // parameters in locals: the lane stores could alias p
+    const double friction = p.friction_coefficient, damping_factor = p.damping_factor;
+    const double reference_weight = p.adhesive_reference_weight;
+#pragma omp simd
+    for (std::int32_t b = 0; b < c.n; ++b) {
+      const double nx = c.nx[b], ny = c.ny[b], nz = c.nz[b];
+      double sx = c.spring_x[b], sy = c.spring_y[b], sz = c.spring_z[b];
+      const double stored_length = std::sqrt(sx * sx + sy * sy + sz * sz);
+      const double spring_n = sx * nx + sy * ny + sz * nz;
+      sx = sx - spring_n * nx, sy = sy - spring_n * ny, sz = sz - spring_n * nz;
+      const double projected_length = std::sqrt(sx * sx + sy * sy + sz * sz);
+      const double restore = lane_select(projected_length > 0.0, stored_length / projected_length, 0.0);
+      sx = sx * restore, sy = sy * restore, sz = sz * restore;
+
+      const double vx = c.vx[b], vy = c.vy[b], vz = c.vz[b];
+      const double v_n = vx * nx + vy * ny + vz * nz;
+      const double tvx = vx - v_n * nx, tvy = vy - v_n * ny, tvz = vz - v_n * nz;
+      sx = sx + tvx * dt, sy = sy + tvy * dt, sz = sz + tvz * dt;
+
+      const double stiffness = stiffness_per_radius * c.contact_radius[b];
+      const double sfx = -stiffness * sx, sfy = -stiffness * sy, sfz = -stiffness * sz;
+      const double spring_magnitude = std::sqrt(sfx * sfx + sfy * sfy + sfz * sfz);
+      double reference = c.normal_force[b];
+      if constexpr (kLuding) reference = reference + reference_weight * c.adhesive_offset[b];
+      const double limit = friction * std::abs(reference);
+
+      const bool sliding = spring_magnitude > limit;
+      const double slide_scale = limit / spring_magnitude;
+      const double damping = damping_factor * std::sqrt(stiffness * c.m_eff[b]);
+      c.scratch_a[b] = damping;  // an unconditional use: GCC would sink the m* load into the sticking arm and
+                                 // then not if-convert the loop (the load "could trap")
+      const double fx = lane_select(sliding, sfx * slide_scale, sfx - damping * tvx);
+      const double fy = lane_select(sliding, sfy * slide_scale, sfy - damping * tvy);
+      const double fz = lane_select(sliding, sfz * slide_scale, sfz - damping * tvz);
+      c.spring_x[b] = lane_select(sliding, -fx / stiffness, sx);
+      c.spring_y[b] = lane_select(sliding, -fy / stiffness, sy);
+      c.spring_z[b] = lane_select(sliding, -fz / stiffness, sz);
+
+      c.fx[b] = c.fx[b] + fx, c.fy[b] = c.fy[b] + fy, c.fz[b] = c.fz[b] + fz;
+      const double cx = ny * fz - nz * fy, cy = nz * fx - nx * fz, cz = nx * fy - ny * fx;
+      const double ri = c.ri[b], rj = c.rj[b];
+      const double lever_j = lane_select(std::isfinite(rj), rj, 0.0);
+      c.tix[b] = c.tix[b] - ri * cx, c.tiy[b] = c.tiy[b] - ri * cy, c.tiz[b] = c.tiz[b] - ri * cz;
+      c.tjx[b] = c.tjx[b] - lever_j * cx, c.tjy[b] = c.tjy[b] - lever_j * cy, c.tjz[b] = c.tjz[b] - lever_j * cz;
+      if constexpr (kMagnitude) c.tangential_force[b] = std::sqrt(fx * fx + fy * fy + fz * fz);
+    }
   }
 };
 

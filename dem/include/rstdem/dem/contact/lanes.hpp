@@ -1,0 +1,82 @@
+#pragma once
+// Contacts in SIMD lanes: the structure-of-arrays form of PairKinematics, NormalResponse, the history fields of
+// the core sub-models and PairForce, for n contacts at once (the engine's pair loop fills it, force_loop.hpp).
+//
+// A sub-model may add a batch form next to its one-contact form (`compute_batch` for a normal model, `apply_batch`
+// for a tangential or rolling one): a loop over the lanes under `#pragma omp simd`, written with the same
+// operations in the same order as the one-contact code, so every lane gives the bits of the one-contact call
+// (no FMA contraction, -ffp-contract=off; square root and division are correctly rounded in SIMD as in scalar
+// code). tests/dem/contact_lanes_test.cpp checks that equality for every batch form. A law whose three sub-models
+// all have a batch form (ContactLaw::has_batch) runs through it; any other law (ageing, liquid bridges) calls the
+// one-contact form per pair, which is always correct. A batch form may only use the history fields below.
+#include <cstdint>
+#include <vector>
+
+namespace rstdem::dem::contact {
+
+struct ContactLanes {
+  std::int32_t n = 0;
+  double dt_s = 0.0;
+  bool want_tangential_magnitude = false;  ///< fill tangential_force (recording steps only: it costs a root)
+  // kinematics (PairKinematics, per lane; filled by the engine, read by the sub-models)
+  double *nx, *ny, *nz, *overlap, *overlap_rate, *vx, *vy, *vz, *wx, *wy, *wz, *ri, *rj, *r_eff, *m_eff;
+  // normal response (NormalResponse), written by the normal model
+  double *normal_force, *normal_stiffness, *contact_radius, *adhesive_offset;
+  // history (ContactHistory fields), read and written in place
+  double *spring_x, *spring_y, *spring_z, *rolling_x, *rolling_y, *rolling_z, *plastic_overlap, *previous_overlap,
+      *adhesive_stiffness;
+  // result (PairForce)
+  double *fx, *fy, *fz, *tix, *tiy, *tiz, *tjx, *tjy, *tjz, *tangential_force;
+  // a normal model's scratch: lanes its batch form leaves to the one-contact form (1.0, else 0.0;
+  // a double, as a byte flag would force 16 lanes), and three values per lane
+  // (e.g. the history those lanes started from: every load and store in a lane loop is unconditional, as GCC's
+  // if-conversion needs)
+  double* scalar_lane;
+  double *scratch_a, *scratch_b, *scratch_c;
+};
+
+/// `condition ? a : b` for a lane loop: both arms are computed (as values) in every lane; the vectoriser turns it
+/// into a blend.
+inline double lane_select(bool condition, double a, double b) { return condition ? a : b; }
+/// std::max / std::min with their exact semantics ((a < b) ? b : a, (b < a) ? b : a), by value and branch-free.
+inline double lane_max(double a, double b) { return lane_select(a < b, b, a); }
+inline double lane_min(double a, double b) { return lane_select(b < a, b, a); }
+
+/// Owning storage behind a ContactLanes view.
+struct LaneBuffers {
+  std::vector<double> kin[15], normal[4], history[9], result[10], scratch[3];
+  std::vector<double> scalar_lane;
+  std::size_t capacity = 0;
+
+  void reserve(std::size_t n) {
+    if (n <= capacity) return;
+    for (auto& a : kin) a.resize(n);
+    for (auto& a : normal) a.resize(n);
+    for (auto& a : history) a.resize(n);
+    for (auto& a : result) a.resize(n);
+    for (auto& a : scratch) a.resize(n);
+    scalar_lane.resize(n);
+    capacity = n;
+  }
+
+  ContactLanes view(std::int32_t n, double dt_s) {
+    ContactLanes c;
+    c.n = n;
+    c.dt_s = dt_s;
+    double** k[] = {&c.nx, &c.ny, &c.nz, &c.overlap, &c.overlap_rate, &c.vx, &c.vy, &c.vz,
+                    &c.wx, &c.wy, &c.wz, &c.ri, &c.rj, &c.r_eff, &c.m_eff};
+    for (int q = 0; q < 15; ++q) *k[q] = kin[q].data();
+    double** nr[] = {&c.normal_force, &c.normal_stiffness, &c.contact_radius, &c.adhesive_offset};
+    for (int q = 0; q < 4; ++q) *nr[q] = normal[q].data();
+    double** h[] = {&c.spring_x, &c.spring_y, &c.spring_z, &c.rolling_x, &c.rolling_y, &c.rolling_z,
+                    &c.plastic_overlap, &c.previous_overlap, &c.adhesive_stiffness};
+    for (int q = 0; q < 9; ++q) *h[q] = history[q].data();
+    double** r[] = {&c.fx, &c.fy, &c.fz, &c.tix, &c.tiy, &c.tiz, &c.tjx, &c.tjy, &c.tjz, &c.tangential_force};
+    for (int q = 0; q < 10; ++q) *r[q] = result[q].data();
+    c.scalar_lane = scalar_lane.data();
+    c.scratch_a = scratch[0].data(), c.scratch_b = scratch[1].data(), c.scratch_c = scratch[2].data();
+    return c;
+  }
+};
+
+}  // namespace rstdem::dem::contact
