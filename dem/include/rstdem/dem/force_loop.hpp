@@ -96,8 +96,8 @@ template <class Law, bool kRecord, bool kBuffered>
     for (; i < i1 && nb < kBatchPairs; ++i) {
       const std::int32_t kb = first[i], ke = first[i + 1];
       if (kb == ke) continue;
-      const Vec3 xi = x[i], vi = v[i], wi = w[i];
-      const double ri = rad[i], mi = mass[i];
+      const Vec3 xi = x[i];
+      const double ri = rad[i];
       const std::int32_t mat_row = mat[i] * M;
       for (std::int32_t kk = kb; kk < ke; ++kk) {
         const auto j = static_cast<std::size_t>(nj[kk]);
@@ -121,30 +121,7 @@ template <class Law, bool kRecord, bool kBuffered>
           clear_slot(j, kk);
         }
         touching[kk] |= static_cast<std::uint8_t>(near);
-        Vec3 vj = v[j], wj = w[j];
-        if (code && im.rotated) {
-          vj = im.rotation * vj;
-          wj = im.rotation * wj;
-        }
-        PairInput& r = in[nb];
-        r.entry = kk;
-        r.params = pidx;
-        r.dx = d.x(), r.dy = d.y(), r.dz = d.z(), r.r2 = r2;
-        r.vi[0] = vi.x(), r.vi[1] = vi.y(), r.vi[2] = vi.z();
-        r.vj[0] = vj.x(), r.vj[1] = vj.y(), r.vj[2] = vj.z();
-        r.wi[0] = wi.x(), r.wi[1] = wi.y(), r.wi[2] = wi.z();
-        r.wj[0] = wj.x(), r.wj[1] = wj.y(), r.wj[2] = wj.z();
-        r.ri = ri, r.rj = rj, r.mi = mi, r.mj = mass[j];
-        if constexpr (Law::has_batch) {
-          // the history here, where its loads overlap with the neighbour tests
-          const ContactHistory& h = hist[kk];
-          r.spring[0] = h.tangential_spring_m[0], r.spring[1] = h.tangential_spring_m[1];
-          r.spring[2] = h.tangential_spring_m[2];
-          r.rolling[0] = h.rolling_torque_Nm[0], r.rolling[1] = h.rolling_torque_Nm[1];
-          r.rolling[2] = h.rolling_torque_Nm[2];
-          r.plastic_overlap = h.plastic_overlap_m, r.previous_overlap = h.previous_overlap_m;
-          r.adhesive_stiffness = h.adhesive_stiffness;
-        }
+        in[nb] = PairInput{kk, static_cast<std::int32_t>(i), pidx};
         nb += near;
       }
     }
@@ -154,31 +131,42 @@ template <class Law, bool kRecord, bool kBuffered>
     // (Law::has_batch, one material pair in the batch) or one contact after the other.
     contact::ContactLanes c = lanes;
     c.n = nb;
-#pragma omp simd
     for (std::int32_t b = 0; b < nb; ++b) {
-      const PairInput& r = in[b];
-      const double dist = std::sqrt(r.r2);
-      const double inv_dist = 1.0 / dist;
-      const double nx = r.dx * inv_dist, ny = r.dy * inv_dist, nz = r.dz * inv_dist;
-      const double ri = r.ri, rj = r.rj, mi = r.mi, mj = r.mj;
-      // (ri w_i + rj w_j) x n, then v_i - v_j minus it
-      const double ux = ri * r.wi[0] + rj * r.wj[0], uy = ri * r.wi[1] + rj * r.wj[1], uz = ri * r.wi[2] + rj * r.wj[2];
-      const double vx = r.vi[0] - r.vj[0] - (uy * nz - uz * ny);
-      const double vy = r.vi[1] - r.vj[1] - (uz * nx - ux * nz);
-      const double vz = r.vi[2] - r.vj[2] - (ux * ny - uy * nx);
-      c.nx[b] = nx, c.ny[b] = ny, c.nz[b] = nz;
+      // the one-pair loop's operations (same bits); scalar, as the state is gathered by index
+      const auto owner = static_cast<std::size_t>(in[b].owner);
+      const std::int32_t kk = in[b].entry;
+      const auto j = static_cast<std::size_t>(nj[kk]);
+      const std::uint8_t code = img[kk];
+      const ImageTransform& im = images[code];
+      const Vec3 xj = code ? im.apply(x[j]) : x[j];
+      const Vec3 d = x[owner] - xj;
+      const double dist = std::sqrt(d.squaredNorm());
+      const Vec3 nrm = d * (1.0 / dist);
+      Vec3 vj = v[j], wj = w[j];
+      if (code && im.rotated) {
+        vj = im.rotation * vj;
+        wj = im.rotation * wj;
+      }
+      const Vec3 wi = w[owner];
+      const double ri = rad[owner], rj = rad[j], mi = mass[owner], mj = mass[j];
+      const Vec3 rel_velocity = v[owner] - vj - (ri * wi + rj * wj).cross(nrm);
+      const Vec3 rel_angular = wi - wj;
+      c.nx[b] = nrm.x(), c.ny[b] = nrm.y(), c.nz[b] = nrm.z();
       c.overlap[b] = ri + rj - dist;
-      c.vx[b] = vx, c.vy[b] = vy, c.vz[b] = vz;
-      c.overlap_rate[b] = -(vx * nx + vy * ny + vz * nz);
-      c.wx[b] = r.wi[0] - r.wj[0], c.wy[b] = r.wi[1] - r.wj[1], c.wz[b] = r.wi[2] - r.wj[2];
+      c.vx[b] = rel_velocity.x(), c.vy[b] = rel_velocity.y(), c.vz[b] = rel_velocity.z();
+      c.overlap_rate[b] = -rel_velocity.dot(nrm);
+      c.wx[b] = rel_angular.x(), c.wy[b] = rel_angular.y(), c.wz[b] = rel_angular.z();
       c.ri[b] = ri, c.rj[b] = rj;
       c.r_eff[b] = ri * rj / (ri + rj);
       c.m_eff[b] = mi * mj / (mi + mj);
       if constexpr (Law::has_batch) {
-        c.spring_x[b] = r.spring[0], c.spring_y[b] = r.spring[1], c.spring_z[b] = r.spring[2];
-        c.rolling_x[b] = r.rolling[0], c.rolling_y[b] = r.rolling[1], c.rolling_z[b] = r.rolling[2];
-        c.plastic_overlap[b] = r.plastic_overlap, c.previous_overlap[b] = r.previous_overlap;
-        c.adhesive_stiffness[b] = r.adhesive_stiffness;
+        const ContactHistory& h = hist[kk];
+        c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
+        c.spring_z[b] = h.tangential_spring_m[2];
+        c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
+        c.rolling_z[b] = h.rolling_torque_Nm[2];
+        c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
+        c.adhesive_stiffness[b] = h.adhesive_stiffness;
       }
     }
     bool in_lanes = false;

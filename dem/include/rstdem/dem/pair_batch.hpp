@@ -13,14 +13,13 @@
 
 namespace rstdem::dem {
 
-/// What pass 1 records for one touching entry: one record (one base pointer in the neighbour loop; with one array
-/// per field the loop ran out of registers and reloaded a base pointer for every store).
+/// What pass 1 records for one touching entry: only indices. Pass 2 reloads the bodies' state (hot in cache) and
+/// recomputes the centre difference; recording the geometry and motion here instead (30 doubles per entry) cost
+/// more in stores and loads than it saved (bench/README.md, "Contact lanes").
 struct PairInput {
-  double dx, dy, dz, r2;                        ///< x_i - x_j (j in i's frame) and its square
-  double vi[3], vj[3], wi[3], wj[3];            ///< both bodies' motion, j's rotated into i's frame
-  double ri, rj, mi, mj;
-  double spring[3], rolling[3], plastic_overlap, previous_overlap, adhesive_stiffness;  ///< history (batch laws)
-  std::int32_t entry, params;                   ///< half-list entry kk, material-table index
+  std::int32_t entry;   ///< half-list entry kk
+  std::int32_t owner;   ///< particle i
+  std::int32_t params;  ///< material-table index
 };
 
 struct PairBatch {
