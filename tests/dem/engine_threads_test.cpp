@@ -11,6 +11,8 @@
 #include <unistd.h>
 
 #include "engine_test_util.hpp"
+#include "rstdem/dem/contact/ageing.hpp"
+#include "rstdem/dem/contact/law.hpp"
 
 namespace rstdem::dem {
 namespace {
@@ -35,7 +37,17 @@ enum class Case { HertzBox, EepaSector };
 //  HertzBox: periodic x/y, floor plane (moves in x in the shear), servo lid; Hertz-Mindlin.
 //  EepaSector: quarter annulus (sector periodicity: rotated images), inner + outer cylinder, floor spinning
 //  about z in the shear; EEPA + type C rolling resistance.
-void build(Simulation& sim, Case c) {
+template <class Law>
+LawTables<Law> single_tables(const Material& m, const WallMaterial& w, const ContactOptions& o) {
+  LawTables<Law> t;
+  t.particle_pair = {contact::make_particle_params<Law>(m, o)};
+  t.particle_wall = {contact::make_wall_params<Law>(m, w, o)};
+  return t;
+}
+
+// one_contact_path: the same physics through a law without a batch form (the ageing wrapper with no aged
+// contacts returns its inner model's force unchanged), so the engine evaluates it one contact at a time.
+void build(Simulation& sim, Case c, bool one_contact_path = false) {
   System& s = sim.system;
   const bool eepa = c == Case::EepaSector;
   const Material m = eepa ? eepa_material() : soft_material(0.3, 0.5);
@@ -94,6 +106,18 @@ void build(Simulation& sim, Case c) {
     s.add_wall(inner);
   }
   sim.use_law(m, w, o);
+  if (one_contact_path) {
+    using namespace contact;
+    if (eepa) {
+      using Law = ContactLaw<normal::WithAgeing<normal::Eepa>, tangential::Mindlin, rolling::TypeC>;
+      static_assert(!Law::has_batch && EepaMindlinTypeC::has_batch);
+      sim.set_law(single_tables<Law>(m, w, o), "eepa_mindlin_type_c_one_contact");
+    } else {
+      using Law = ContactLaw<normal::WithAgeing<normal::Hertz>, tangential::Mindlin, rolling::None>;
+      static_assert(!Law::has_batch && HertzMindlin::has_batch);
+      sim.set_law(single_tables<Law>(m, w, o), "hertz_mindlin_one_contact");
+    }
+  }
   sim.record_every_n_steps = 7;  // recording and non-recording steps
 }
 
@@ -105,8 +129,8 @@ void shear(Simulation& sim, Case c) {
 
 constexpr std::int64_t kSettle = 2500, kShear = 1500;
 
-void run_case(Simulation& sim, Case c, int threads) {
-  build(sim, c);
+void run_case(Simulation& sim, Case c, int threads, bool one_contact_path = false) {
+  build(sim, c, one_contact_path);
   sim.threads = threads;
   sim.run(kSettle);
   shear(sim, c);
@@ -195,6 +219,21 @@ TEST_P(EngineThreads, TwoThreadsGiveTheBitsOfOne) {
   expect_same(one.system.record.force_on_i_N, two.system.record.force_on_i_N, "recorded pair force");
   expect_same(one.system.record.wall_force_on_particle_N, two.system.record.wall_force_on_particle_N, "recorded wall force");
   expect_same(one.particle_stress_Pa(), two.particle_stress_Pa(), "particle stress");
+}
+
+// The contact lanes (contact/lanes.hpp: the law evaluated for a batch of pairs in SIMD lanes) against the same law
+// one contact at a time, through a whole settle + shear with walls, images and recording steps.
+TEST_P(EngineThreads, ContactLanesGiveTheBitsOfTheOneContactPath) {
+  const Case c = GetParam();
+  Simulation lanes, one;
+  lanes.series.every_n_steps = one.series.every_n_steps = 100;
+  run_case(lanes, c, 1);
+  run_case(one, c, 1, true);
+  expect_busy(lanes, c);
+  expect_identical(lanes, one);
+  ASSERT_TRUE(lanes.system.record_valid && one.system.record_valid);
+  expect_same(lanes.system.record.normal_force_N, one.system.record.normal_force_N, "recorded normal force");
+  expect_same(lanes.system.record.tangential_force_N, one.system.record.tangential_force_N, "recorded tangential force");
 }
 
 TEST_P(EngineThreads, CheckpointResumeAcrossThreadCounts) {

@@ -27,6 +27,27 @@ struct LawTables {
 
 namespace detail {
 
+// The law over a batch in lanes (contact/lanes.hpp). On x86-64 built for the baseline (SSE2, 2 lanes) a second copy
+// is compiled for AVX2 (4 lanes) and chosen at run time: the lanes only pay with the wider vectors for the cheap
+// Hertz-Mindlin law (bench/README.md, "Why the kernel is not at 2x"). No FMA either way (-ffp-contract=off; the
+// target adds no "fma"), so both copies give the same bits.
+template <class Law>
+[[gnu::flatten, gnu::noinline]] void law_in_lanes(const typename Law::Params& p, const contact::ContactLanes& c) {
+  Law::compute_batch(p, c);
+}
+#if defined(__x86_64__) && !defined(__AVX2__)
+#define RSTDEM_LANES_AVX2_DISPATCH 1
+template <class Law>
+[[gnu::flatten, gnu::noinline, gnu::target("avx2")]] void law_in_lanes_avx2(const typename Law::Params& p,
+                                                                            const contact::ContactLanes& c) {
+  Law::compute_batch(p, c);
+}
+inline bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+#endif
+
 // Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 tests the entries of a
 // block of owners and appends the touching ones, pass 2 evaluates the law for the whole batch, pass 3 applies the
 // forces in the order of the one-pair-at-a-time loop. Serial (kBuffered = false): i's sum and j's half go
@@ -173,7 +194,13 @@ template <class Law, bool kRecord, bool kBuffered>
     if constexpr (Law::has_batch) {
       in_lanes = nb > 0 && std::all_of(in, in + nb, [&](const PairInput& r) { return r.params == in[0].params; });
       if (in_lanes) {
-        Law::compute_batch(pp[in[0].params], c);  // history fields gathered in pass 1, stored back in pass 3
+        // history fields gathered in pass 2's first loop, stored back in pass 3
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+        if (cpu_has_avx2()) law_in_lanes_avx2<Law>(pp[in[0].params], c);
+        else law_in_lanes<Law>(pp[in[0].params], c);
+#else
+        law_in_lanes<Law>(pp[in[0].params], c);
+#endif
       }
     }
     if (!in_lanes) {
