@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "rstdem/dem/mesh.hpp"
+#include "rstdem/dem/pair_batch.hpp"
 #include "rstdem/dem/system.hpp"
 
 namespace rstdem::dem {
@@ -26,8 +27,31 @@ struct LawTables {
 
 namespace detail {
 
-// Pairs of the particles [i0, i1). Serial (kBuffered = false): i's sum and j's half go straight into f/tq, in
-// the order of the loop. Threads (kBuffered = true): a particle that only one thread's chunk contributes to is
+// The law over a batch in lanes (contact/lanes.hpp). On x86-64 built for the baseline (SSE2, 2 lanes) a second copy
+// is compiled for AVX2 (4 lanes) and chosen at run time: the lanes only pay with the wider vectors for the cheap
+// Hertz-Mindlin law (bench/README.md, "Why the kernel is not at 2x"). No FMA either way (-ffp-contract=off; the
+// target adds no "fma"), so both copies give the same bits.
+template <class Law>
+[[gnu::flatten, gnu::noinline]] void law_in_lanes(const typename Law::Params& p, const contact::ContactLanes& c) {
+  Law::compute_batch(p, c);
+}
+#if defined(__x86_64__) && !defined(__AVX2__)
+#define RSTDEM_LANES_AVX2_DISPATCH 1
+template <class Law>
+[[gnu::flatten, gnu::noinline, gnu::target("avx2")]] void law_in_lanes_avx2(const typename Law::Params& p,
+                                                                            const contact::ContactLanes& c) {
+  Law::compute_batch(p, c);
+}
+inline bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+#endif
+
+// Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 tests the entries of a
+// block of owners and appends the touching ones, pass 2 evaluates the law for the whole batch, pass 3 applies the
+// forces in the order of the one-pair-at-a-time loop. Serial (kBuffered = false): i's sum and j's half go
+// straight into f/tq. Threads (kBuffered = true): a particle that only one thread's chunk contributes to is
 // written directly as well (that thread visits its owners in the serial order). For a "mixed" particle
 // (ForceScratch::mixed: contributions from two chunks) i's sum goes into own_*[i] and j's half into pair_*[k];
 // gather_pairs then adds them in exactly the serial order, so both give the same bits (no FMA contraction: the
@@ -35,7 +59,7 @@ namespace detail {
 // flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per
 // contact); on the worker functions, not on compute_forces, whose OpenMP region is outlined into a new function.
 template <class Law, bool kRecord, bool kBuffered>
-[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, std::size_t i0, std::size_t i1) {
+[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, PairBatch& B, std::size_t i0, std::size_t i1) {
   using contact::PairForce;
   using contact::PairKinematics;
   Particles& P = s.particles;
@@ -65,99 +89,200 @@ template <class Law, bool kRecord, bool kBuffered>
   const typename Law::Params* pp = t.particle_pair.data();
   ContactRecord& rec = s.record;
 
-  PairKinematics k;
-  k.dt_s = s.settings.dt_s;
-  for (std::size_t i = i0; i < i1; ++i) {
-    const std::int32_t kb = first[i], ke = first[i + 1];
-    if (kb == ke) continue;
-    const Vec3 xi = x[i], vi = v[i], wi = w[i];
-    const double ri = rad[i], mi = mass[i];
-    const typename Law::Params* pp_i = pp + mat[i] * M;
-    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-    for (std::int32_t kk = kb; kk < ke; ++kk) {
+  // A batch closes at the first owner boundary at or after kBatchPairs touching pairs (about 30 kB of buffers,
+  // within L1), so it holds at most kBatchPairs - 1 + the largest owner's entry count.
+  constexpr std::int32_t kBatchPairs = 128;
+  std::int32_t max_entries = 0;
+  for (std::size_t i = i0; i < i1; ++i) max_entries = std::max(max_entries, first[i + 1] - first[i]);
+  B.reserve(static_cast<std::size_t>(kBatchPairs + max_entries));
+  PairInput* __restrict in = B.input.data();
+  contact::ContactLanes lanes = B.lanes.view(0, s.settings.dt_s);
+  lanes.want_tangential_magnitude = kRecord;
+
+  auto clear_slot = [&](std::size_t j, std::int32_t kk) {
+    if constexpr (kBuffered) {
+      if (mixed[j]) {
+        pf_j[slot[kk]] = Vec3::Zero();
+        pt_j[slot[kk]] = Vec3::Zero();
+      }
+    }
+  };
+
+  const double dt = s.settings.dt_s;
+  std::size_t i = i0;
+  while (i < i1) {
+    // Pass 1: neighbour test; touching entries into the batch, separated ones lose their history.
+    const std::size_t block_begin = i;
+    std::int32_t nb = 0;
+    for (; i < i1 && nb < kBatchPairs; ++i) {
+      const std::int32_t kb = first[i], ke = first[i + 1];
+      if (kb == ke) continue;
+      const Vec3 xi = x[i];
+      const double ri = rad[i];
+      const std::int32_t mat_row = mat[i] * M;
+      for (std::int32_t kk = kb; kk < ke; ++kk) {
+        const auto j = static_cast<std::size_t>(nj[kk]);
+        const std::uint8_t code = img[kk];
+        const ImageTransform& im = images[code];
+        const Vec3 xj = code ? im.apply(x[j]) : x[j];
+        const Vec3 d = xi - xj;
+        const double r2 = d.squaredNorm();
+        const double rj = rad[j];
+        const std::int32_t pidx = mat_row + mat[j];
+        const double cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
+        // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every entry
+        // is written into slot nb, and nb only advances for a touching one. r2 == 0 (coincident centres: no
+        // defined normal; cannot arise from a valid state) is skipped, as at separation but keeping the history.
+        const bool near = r2 < cut * cut && r2 > 0.0;
+        if (!near && (touching[kk] || !(r2 > 0.0))) {  // rare: a contact ends (or coincident centres)
+          if (r2 > 0.0) {
+            hist[kk] = ContactHistory{};
+            touching[kk] = 0;
+          }
+          clear_slot(j, kk);
+        }
+        touching[kk] |= static_cast<std::uint8_t>(near);
+        in[nb] = PairInput{kk, static_cast<std::int32_t>(i), pidx};
+        nb += near;
+      }
+    }
+    const std::size_t block_end = i;
+
+    // Pass 2: kinematics in lanes (the operations of the one-pair loop: same bits), then the law, either in lanes
+    // (Law::has_batch, one material pair in the batch) or one contact after the other.
+    contact::ContactLanes c = lanes;
+    c.n = nb;
+    for (std::int32_t b = 0; b < nb; ++b) {
+      // the one-pair loop's operations (same bits); scalar, as the state is gathered by index
+      const auto owner = static_cast<std::size_t>(in[b].owner);
+      const std::int32_t kk = in[b].entry;
       const auto j = static_cast<std::size_t>(nj[kk]);
       const std::uint8_t code = img[kk];
       const ImageTransform& im = images[code];
       const Vec3 xj = code ? im.apply(x[j]) : x[j];
-      const Vec3 d = xi - xj;
-      const double r2 = d.squaredNorm();
-      const double rj = rad[j];
-      const typename Law::Params& prm = pp_i[mat[j]];
-      const double cut = ri + rj + Law::interaction_range_m(prm, ri, rj);
-      if (r2 >= cut * cut) {
-        if (touching[kk]) {
-          hist[kk] = ContactHistory{};
-          touching[kk] = 0;
-          if constexpr (kBuffered) {
-            if (mixed[j]) {
-              pf_j[slot[kk]] = Vec3::Zero();
-              pt_j[slot[kk]] = Vec3::Zero();
-            }
-          }
-        }
-        continue;
-      }
-      const double dist = std::sqrt(r2);
-      if (!(dist > 0.0)) {  // coincident centres: no defined normal (cannot arise from a valid state)
-        if constexpr (kBuffered) {
-          if (mixed[j]) {
-            pf_j[slot[kk]] = Vec3::Zero();
-            pt_j[slot[kk]] = Vec3::Zero();
-          }
-        }
-        continue;
-      }
+      const Vec3 d = x[owner] - xj;
+      const double dist = std::sqrt(d.squaredNorm());
       const Vec3 nrm = d * (1.0 / dist);
       Vec3 vj = v[j], wj = w[j];
       if (code && im.rotated) {
         vj = im.rotation * vj;
         wj = im.rotation * wj;
       }
-      k.normal = nrm;
-      k.overlap_m = ri + rj - dist;
-      k.rel_velocity_m_s = vi - vj - (ri * wi + rj * wj).cross(nrm);
-      k.overlap_rate_m_s = -k.rel_velocity_m_s.dot(nrm);
-      k.rel_angular_velocity_rad_s = wi - wj;
-      k.radius_i_m = ri;
-      k.radius_j_m = rj;
-      k.eff_radius_m = ri * rj / (ri + rj);
-      const double mj = mass[j];
-      k.eff_mass_kg = mi * mj / (mi + mj);
-      touching[kk] = 1;
-      const PairForce pf = Law::compute(prm, k, hist[kk]);
-      fi += pf.force_on_i_N;
-      ti += pf.torque_on_i_Nm;
-      if (kBuffered && mixed[j]) {
-        const auto q = static_cast<std::size_t>(slot[kk]);
-        if (code && im.rotated) {
-          pf_j[q] = im.rotation.transpose() * pf.force_on_i_N;
-          pt_j[q] = im.rotation.transpose() * pf.torque_on_j_Nm;
-        } else {
-          pf_j[q] = pf.force_on_i_N;
-          pt_j[q] = pf.torque_on_j_Nm;
-        }
-      } else {
-        if (code && im.rotated) {
-          f[j] -= im.rotation.transpose() * pf.force_on_i_N;
-          tq[j] += im.rotation.transpose() * pf.torque_on_j_Nm;
-        } else {
-          f[j] -= pf.force_on_i_N;
-          tq[j] += pf.torque_on_j_Nm;
-        }
-      }
-      if constexpr (kRecord) {
-        rec.force_on_i_N[kk] = pf.force_on_i_N;
-        rec.normal_force_N[kk] = pf.normal_force_N;
-        rec.tangential_force_N[kk] = pf.tangential_force_N;
-        rec.overlap_m[kk] = k.overlap_m;
+      const Vec3 wi = w[owner];
+      const double ri = rad[owner], rj = rad[j], mi = mass[owner], mj = mass[j];
+      const Vec3 rel_velocity = v[owner] - vj - (ri * wi + rj * wj).cross(nrm);
+      const Vec3 rel_angular = wi - wj;
+      c.nx[b] = nrm.x(), c.ny[b] = nrm.y(), c.nz[b] = nrm.z();
+      c.overlap[b] = ri + rj - dist;
+      c.vx[b] = rel_velocity.x(), c.vy[b] = rel_velocity.y(), c.vz[b] = rel_velocity.z();
+      c.overlap_rate[b] = -rel_velocity.dot(nrm);
+      c.wx[b] = rel_angular.x(), c.wy[b] = rel_angular.y(), c.wz[b] = rel_angular.z();
+      c.ri[b] = ri, c.rj[b] = rj;
+      c.r_eff[b] = ri * rj / (ri + rj);
+      c.m_eff[b] = mi * mj / (mi + mj);
+      if constexpr (Law::has_batch) {
+        const ContactHistory& h = hist[kk];
+        c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
+        c.spring_z[b] = h.tangential_spring_m[2];
+        c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
+        c.rolling_z[b] = h.rolling_torque_Nm[2];
+        c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
+        c.adhesive_stiffness[b] = h.adhesive_stiffness;
       }
     }
-    if (kBuffered && mixed[i]) {
-      own_f[i] = fi;
-      own_t[i] = ti;
-    } else {
-      f[i] += fi;
-      tq[i] += ti;
+    bool in_lanes = false;
+    if constexpr (Law::has_batch) {
+      in_lanes = nb > 0 && std::all_of(in, in + nb, [&](const PairInput& r) { return r.params == in[0].params; });
+      if (in_lanes) {
+        // history fields gathered in pass 2's first loop, stored back in pass 3
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+        if (cpu_has_avx2()) law_in_lanes_avx2<Law>(pp[in[0].params], c);
+        else law_in_lanes<Law>(pp[in[0].params], c);
+#else
+        law_in_lanes<Law>(pp[in[0].params], c);
+#endif
+      }
+    }
+    if (!in_lanes) {
+      PairKinematics k;
+      k.dt_s = dt;
+      for (std::int32_t b = 0; b < nb; ++b) {
+        k.normal = Vec3(c.nx[b], c.ny[b], c.nz[b]);
+        k.overlap_m = c.overlap[b];
+        k.rel_velocity_m_s = Vec3(c.vx[b], c.vy[b], c.vz[b]);
+        k.overlap_rate_m_s = c.overlap_rate[b];
+        k.rel_angular_velocity_rad_s = Vec3(c.wx[b], c.wy[b], c.wz[b]);
+        k.radius_i_m = c.ri[b];
+        k.radius_j_m = c.rj[b];
+        k.eff_radius_m = c.r_eff[b];
+        k.eff_mass_kg = c.m_eff[b];
+        const PairForce pf = Law::compute(pp[in[b].params], k, hist[in[b].entry]);
+        c.fx[b] = pf.force_on_i_N.x(), c.fy[b] = pf.force_on_i_N.y(), c.fz[b] = pf.force_on_i_N.z();
+        c.tix[b] = pf.torque_on_i_Nm.x(), c.tiy[b] = pf.torque_on_i_Nm.y(), c.tiz[b] = pf.torque_on_i_Nm.z();
+        c.tjx[b] = pf.torque_on_j_Nm.x(), c.tjy[b] = pf.torque_on_j_Nm.y(), c.tjz[b] = pf.torque_on_j_Nm.z();
+        c.normal_force[b] = pf.normal_force_N;
+        c.tangential_force[b] = pf.tangential_force_N;
+      }
+    }
+
+    // Pass 3: the forces in the serial order (owner by owner, its entries ascending, then the owner's sum).
+    std::int32_t b = 0;
+    for (std::size_t o = block_begin; o < block_end; ++o) {
+      const std::int32_t kb = first[o], ke = first[o + 1];
+      if (kb == ke) continue;
+      Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+      for (; b < nb && in[b].entry < ke; ++b) {
+        const std::int32_t kk = in[b].entry;
+        const auto j = static_cast<std::size_t>(nj[kk]);
+        const std::uint8_t code = img[kk];
+        const ImageTransform& im = images[code];
+        if constexpr (Law::has_batch) {
+          if (in_lanes) {
+            ContactHistory& h = hist[kk];
+            h.tangential_spring_m[0] = c.spring_x[b], h.tangential_spring_m[1] = c.spring_y[b];
+            h.tangential_spring_m[2] = c.spring_z[b];
+            h.rolling_torque_Nm[0] = c.rolling_x[b], h.rolling_torque_Nm[1] = c.rolling_y[b];
+            h.rolling_torque_Nm[2] = c.rolling_z[b];
+            h.plastic_overlap_m = c.plastic_overlap[b], h.previous_overlap_m = c.previous_overlap[b];
+            h.adhesive_stiffness = c.adhesive_stiffness[b];
+          }
+        }
+        const Vec3 force(c.fx[b], c.fy[b], c.fz[b]);
+        const Vec3 torque_j(c.tjx[b], c.tjy[b], c.tjz[b]);
+        fi += force;
+        ti += Vec3(c.tix[b], c.tiy[b], c.tiz[b]);
+        if (kBuffered && mixed[j]) {
+          const auto q = static_cast<std::size_t>(slot[kk]);
+          if (code && im.rotated) {
+            pf_j[q] = im.rotation.transpose() * force;
+            pt_j[q] = im.rotation.transpose() * torque_j;
+          } else {
+            pf_j[q] = force;
+            pt_j[q] = torque_j;
+          }
+        } else {
+          if (code && im.rotated) {
+            f[j] -= im.rotation.transpose() * force;
+            tq[j] += im.rotation.transpose() * torque_j;
+          } else {
+            f[j] -= force;
+            tq[j] += torque_j;
+          }
+        }
+        if constexpr (kRecord) {
+          rec.force_on_i_N[kk] = force;
+          rec.normal_force_N[kk] = c.normal_force[b];
+          rec.tangential_force_N[kk] = c.tangential_force[b];
+          rec.overlap_m[kk] = c.overlap[b];
+        }
+      }
+      if (kBuffered && mixed[o]) {
+        own_f[o] = fi;
+        own_t[o] = ti;
+      } else {
+        f[o] += fi;
+        tq[o] += ti;
+      }
     }
   }
 }
@@ -364,7 +489,8 @@ void compute_forces(System& s, const LawTables<Law>& t) {
   // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
   if (T <= 1) {
     s.force_scratch.generation = ~std::uint64_t{0};  // the slots are not maintained by the serial loop
-    detail::pair_range<Law, kRecord, false>(s, t, 0, n);
+    if (s.force_scratch.batches.empty()) s.force_scratch.batches.resize(1);
+    detail::pair_range<Law, kRecord, false>(s, t, s.force_scratch.batches[0], 0, n);
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
   } else {
     if (!s.pairs.incoming_valid()) s.pairs.build_incoming();
@@ -382,13 +508,14 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     fs.wall_force_N.resize(WL.size());
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
+    if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
 #pragma omp parallel num_threads(T)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
       const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
-      detail::pair_range<Law, kRecord, true>(s, t, fs.pair_chunk[tid], fs.pair_chunk[hi]);
+      detail::pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
 #pragma omp barrier
       const std::size_t nm = fs.mixed_particles.size();
       detail::gather_pairs(s, nm * tid / nt, nm * (tid + 1) / nt);
