@@ -1,9 +1,9 @@
 #pragma once
-// Structure-of-arrays buffer for one batch of touching particle pairs (force_loop.hpp). The pair loop runs in
-// three passes over a block of owners: (1) the neighbour test, which appends each touching entry's geometry and
-// motion here; (2) the contact law over the whole batch, with no data dependence from one contact to the next,
-// so the out-of-order core overlaps their square roots and divisions (and a law with a batch form runs in SIMD
-// lanes); (3) the forces applied in the serial loop's order, so the bits are those of one contact at a time.
+// The buffers of one batch of touching particle pairs (force_loop.hpp). The pair loop runs in three passes over a
+// block of owners: (1) the neighbour test, branch-free, which records the indices of each touching entry here;
+// (2) the kinematics gathered into the lanes, then the law over the whole batch in SIMD lanes (Law::has_batch) or
+// one contact at a time; (3) the forces applied in the serial loop's order, so the bits are those of one contact
+// at a time. Measured gains and losses: bench/README.md, "Contact lanes".
 #include <Eigen/Core>
 
 #include <cstdint>
