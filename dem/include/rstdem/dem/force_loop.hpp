@@ -89,8 +89,8 @@ template <class Law, bool kRecord, bool kBuffered>
   const typename Law::Params* pp = t.particle_pair.data();
   ContactRecord& rec = s.record;
 
-  // A batch closes at the first owner boundary at or after kBatchPairs touching pairs (about 30 kB of buffers,
-  // within L1), so it holds at most kBatchPairs - 1 + the largest owner's entry count.
+  // A batch closes at the first owner boundary at or after kBatchPairs touching pairs (42 doubles of lanes per pair,
+  // about 50 kB: L1/L2), so it holds at most kBatchPairs - 1 + the largest owner's entry count.
   constexpr std::int32_t kBatchPairs = 128;
   std::int32_t max_entries = 0;
   for (std::size_t i = i0; i < i1; ++i) max_entries = std::max(max_entries, first[i + 1] - first[i]);
