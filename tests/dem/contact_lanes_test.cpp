@@ -10,6 +10,7 @@
 
 #include "contact_test_support.hpp"
 #include "rstdem/dem/contact/ageing.hpp"
+#include "rstdem/dem/contact/liquid_bridge.hpp"
 
 namespace rstdem::dem::contact {
 namespace {
@@ -18,13 +19,14 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 
 struct LaneStats {
   int sliding = 0, adhesive = 0, scalar_lanes = 0, compared = 0;
+  double normal_force_sum_N = 0.0;
 };
 
 // Steps `lanes` contacts `steps` times through a random walk of overlap and relative motion (some lanes walls),
 // evaluating them one by one with Law::compute and together with Law::compute_batch; fails on the first bit.
 template <class Law>
 LaneStats compare_lanes(const typename Law::Params& p, const Material& m, int lanes, int steps, double max_overlap,
-                        unsigned seed) {
+                        unsigned seed, double aged_adhesion_N = 0.0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   LaneBuffers buffers;
@@ -44,6 +46,8 @@ LaneStats compare_lanes(const typename Law::Params& p, const Material& m, int la
     k[b].eff_mass_kg = wall ? mi : mi * mj / (mi + mj);
     k[b].dt_s = dt;
     overlap[b] = max_overlap * unit(rng);
+    // storage ageing (ageing.hpp): an aged pull-off on every other lane, none on the others
+    reference[b].aged_adhesion_N = b % 2 == 0 ? aged_adhesion_N * (1 + b % 5) : 0.0;
   }
   LaneStats stats;
   ContactLanes c = buffers.view(lanes, dt);
@@ -67,6 +71,7 @@ LaneStats compare_lanes(const typename Law::Params& p, const Material& m, int la
       c.wx[b] = kb.rel_angular_velocity_rad_s.x(), c.wy[b] = kb.rel_angular_velocity_rad_s.y();
       c.wz[b] = kb.rel_angular_velocity_rad_s.z();
       c.ri[b] = kb.radius_i_m, c.rj[b] = kb.radius_j_m, c.r_eff[b] = kb.eff_radius_m, c.m_eff[b] = kb.eff_mass_kg;
+      c.aged_adhesion[b] = reference[b].aged_adhesion_N;  // the engine gathers it every step
     }
     Law::compute_batch(p, c);
     for (int b = 0; b < lanes; ++b) {
@@ -92,6 +97,7 @@ LaneStats compare_lanes(const typename Law::Params& p, const Material& m, int la
       ++stats.compared;
       stats.sliding += f.sliding;
       stats.adhesive += f.normal_force_N < 0.0;
+      stats.normal_force_sum_N += f.normal_force_N;
       stats.scalar_lanes += c.scalar_lane[b] != 0;
     }
   }
@@ -106,8 +112,10 @@ Material lanes_material() {
 
 TEST(ContactLanes, HertzMindlinLanesGiveTheBitsOfOneContact) {
   static_assert(HertzMindlin::has_batch && HertzMindlinTypeC::has_batch);
-  // A wrapper (ageing, liquid bridge) has no batch form: the engine calls it one contact at a time.
-  static_assert(!ContactLaw<normal::WithAgeing<normal::Hertz>, tangential::Mindlin, rolling::None>::has_batch);
+  // The liquid bridge has no batch form: the engine calls a law with it one contact at a time, ageing or not.
+  static_assert(!ContactLaw<normal::WithLiquidBridge<normal::Hertz>, tangential::Mindlin, rolling::None>::has_batch);
+  static_assert(!ContactLaw<normal::WithAgeing<normal::WithLiquidBridge<normal::Hertz>>, tangential::Mindlin,
+                            rolling::None>::has_batch);
   const Material m = lanes_material();
   const auto p = HertzMindlin::make_params(particle_pair(m, {}));
   const LaneStats s = compare_lanes<HertzMindlin>(p, m, 37, 400, 20e-6, 1);
@@ -138,6 +146,26 @@ TEST(ContactLanes, EepaTypeCLanesGiveTheBitsOfOneContactOnEveryBranch) {
   m.slope_exponent = 1.3;
   const auto curved = EepaMindlin::make_params(particle_pair(m, {}));
   EXPECT_EQ(compare_lanes<EepaMindlin>(curved, m, 37, 200, 20e-6, 5).compared, 37 * 200);
+}
+
+// The ageing wrapper's lanes: the inner model's lanes plus the aged pull-off, on aged and fresh lanes alike. Every
+// shear-cell replay runs through this wrapper (scenarios/shear_cell.cpp).
+TEST(ContactLanes, AgeingLanesGiveTheBitsOfOneContact) {
+  using AgedEepa = ContactLaw<normal::WithAgeing<normal::Eepa>, tangential::Mindlin, rolling::TypeC>;
+  using AgedHertz = ContactLaw<normal::WithAgeing<normal::Hertz>, tangential::Mindlin, rolling::None>;
+  static_assert(AgedEepa::has_batch && AgedEepa::lanes_read_aged_adhesion);
+  static_assert(AgedHertz::has_batch && !HertzMindlin::lanes_read_aged_adhesion);
+  const Material m = lanes_material();
+  const auto pe = AgedEepa::make_params(particle_pair(m, {}));
+  const LaneStats s = compare_lanes<AgedEepa>(pe, m, 37, 600, 20e-6, 6, 2e-5);
+  EXPECT_EQ(s.compared, 37 * 600);
+  EXPECT_GT(s.adhesive, 100);
+  EXPECT_GT(s.scalar_lanes, 100);  // EEPA's own one-by-one lanes, then the aged term in lanes
+  const auto ph = AgedHertz::make_params(particle_pair(m, {}));
+  EXPECT_EQ(compare_lanes<AgedHertz>(ph, m, 37, 400, 20e-6, 7, 2e-5).compared, 37 * 400);
+  // the aged pull-off is felt (same random walk without it: 0.1 mN less attraction per aged lane on average)
+  const LaneStats fresh = compare_lanes<AgedEepa>(pe, m, 37, 600, 20e-6, 6, 0.0);
+  EXPECT_GT(fresh.normal_force_sum_N - s.normal_force_sum_N, 0.5 * 19 * 600 * 6e-5);
 }
 
 }  // namespace

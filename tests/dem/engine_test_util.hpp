@@ -9,6 +9,18 @@
 
 namespace rstdem::dem::test {
 
+/// A normal model without its batch form (contact/lanes.hpp): a law with it runs one contact at a time, the
+/// reference the engine's lanes are compared with.
+template <class Inner>
+struct OneContactOnly {
+  using Params = typename Inner::Params;
+  static Params make_params(const PairMaterial& pm) { return Inner::make_params(pm); }
+  static contact::NormalResponse compute(const Params& p, const contact::PairKinematics& k, contact::ContactHistory& h) {
+    return Inner::compute(p, k, h);
+  }
+  static double interaction_range_m(const Params& p, double ri, double rj) { return Inner::interaction_range_m(p, ri, rj); }
+};
+
 inline Material soft_material(double restitution = 0.5, double friction = 0.5) {
   Material m;
   m.density_kg_m3 = 1070.0;

@@ -45,9 +45,24 @@ LawTables<Law> single_tables(const Material& m, const WallMaterial& w, const Con
   return t;
 }
 
-// one_contact_path: the same physics through a law without a batch form (the ageing wrapper with no aged
-// contacts returns its inner model's force unchanged), so the engine evaluates it one contact at a time.
-void build(Simulation& sim, Case c, bool one_contact_path = false) {
+// Two materials as in the shear cell (scenarios/shear_cell.cpp): material 1 meets everything with the wall
+// parameters, so a batch of pairs mixes two parameter sets (the lanes take one, the others go one by one).
+template <class Law>
+LawTables<Law> two_tables(const Material& m, const WallMaterial& w, const ContactOptions& o) {
+  LawTables<Law> t;
+  t.n_materials = 2;
+  const auto pp = contact::make_particle_params<Law>(m, o);
+  const auto pw = contact::make_wall_params<Law>(m, w, o);
+  t.particle_pair = {pp, pw, pw, pw};
+  t.particle_wall = {pw, pw};
+  return t;
+}
+
+// one_contact_path: the same physics through a law without a batch form (test::OneContactOnly), so the engine
+// evaluates it one contact at a time. aged: the EEPA case through the ageing wrapper (in lanes or not) with an
+// aged pull-off on every other contact at the start of the shear (set_aged_contacts), as a storage stage leaves it,
+// and every 6th particle of material 1 (two_tables).
+void build(Simulation& sim, Case c, bool one_contact_path = false, bool aged = false) {
   System& s = sim.system;
   const bool eepa = c == Case::EepaSector;
   const Material m = eepa ? eepa_material() : soft_material(0.3, 0.5);
@@ -59,6 +74,7 @@ void build(Simulation& sim, Case c, bool one_contact_path = false) {
     o.rolling_model = RollingModel::type_c;
   }
   s.materials = {inertia_of(m)};
+  if (aged) s.materials.push_back(inertia_of(m));
   s.settings.dt_s = 1e-5;
   s.settings.skin_m = 0.3e-3;
   s.settings.domain_lo = Vec3(-1, -1, -1e-3);
@@ -94,7 +110,7 @@ void build(Simulation& sim, Case c, bool one_contact_path = false) {
           const double r = std::hypot(x.x(), x.y()), radius = 1e-3 * (0.9 + 0.15 * rng.uniform());
           // slight initial overlaps with the cylinders (< 0.05 mm): both walls are in contact from the start
           if (r - radius < r_in - 0.05e-3 || r + radius > r_out + 0.05e-3 || x.x() <= 0 || x.y() <= 0) continue;
-          s.add_particle(x, radius, 0);
+          s.add_particle(x, radius, aged && s.particles.size() % 6 == 5 ? 1 : 0);
         }
     s.add_wall(test::plane(Vec3::Zero(), Vec3::UnitZ()));
     Wall outer, inner;
@@ -106,17 +122,21 @@ void build(Simulation& sim, Case c, bool one_contact_path = false) {
     s.add_wall(inner);
   }
   sim.use_law(m, w, o);
+  using namespace contact;
+  using Aged = ContactLaw<normal::WithAgeing<normal::Eepa>, tangential::Mindlin, rolling::TypeC>;
   if (one_contact_path) {
-    using namespace contact;
     if (eepa) {
-      using Law = ContactLaw<normal::WithAgeing<normal::Eepa>, tangential::Mindlin, rolling::TypeC>;
-      static_assert(!Law::has_batch && EepaMindlinTypeC::has_batch);
-      sim.set_law(single_tables<Law>(m, w, o), "eepa_mindlin_type_c_one_contact");
+      using Law = ContactLaw<test::OneContactOnly<normal::WithAgeing<normal::Eepa>>, tangential::Mindlin, rolling::TypeC>;
+      static_assert(!Law::has_batch && Aged::has_batch && Aged::lanes_read_aged_adhesion);
+      if (aged) sim.set_law(two_tables<Law>(m, w, o), "aged_eepa_mindlin_type_c_one_contact");
+      else sim.set_law(single_tables<Law>(m, w, o), "eepa_mindlin_type_c_one_contact");
     } else {
-      using Law = ContactLaw<normal::WithAgeing<normal::Hertz>, tangential::Mindlin, rolling::None>;
-      static_assert(!Law::has_batch && HertzMindlin::has_batch);
+      using Law = ContactLaw<test::OneContactOnly<normal::Hertz>, tangential::Mindlin, rolling::None>;
+      static_assert(!Law::has_batch && HertzMindlin::has_batch && !HertzMindlin::lanes_read_aged_adhesion);
       sim.set_law(single_tables<Law>(m, w, o), "hertz_mindlin_one_contact");
     }
+  } else if (aged) {
+    sim.set_law(two_tables<Aged>(m, w, o), "aged_eepa_mindlin_type_c");
   }
   sim.record_every_n_steps = 7;  // recording and non-recording steps
 }
@@ -129,10 +149,18 @@ void shear(Simulation& sim, Case c) {
 
 constexpr std::int64_t kSettle = 2500, kShear = 1500;
 
-void run_case(Simulation& sim, Case c, int threads, bool one_contact_path = false) {
-  build(sim, c, one_contact_path);
+// An aged pull-off of 0.2 mN (about the weight of a particle here) on every other touching contact.
+void set_aged_contacts(Simulation& sim) {
+  PairList& L = sim.system.pairs;
+  for (std::size_t k = 0; k < L.size(); ++k)
+    if (L.touching[k] && k % 2 == 0) L.history[k].aged_adhesion_N = 2e-4;
+}
+
+void run_case(Simulation& sim, Case c, int threads, bool one_contact_path = false, bool aged = false) {
+  build(sim, c, one_contact_path, aged);
   sim.threads = threads;
   sim.run(kSettle);
+  if (aged) set_aged_contacts(sim);
   shear(sim, c);
   sim.run(kShear);
 }
@@ -227,8 +255,9 @@ TEST_P(EngineThreads, ContactLanesGiveTheBitsOfTheOneContactPath) {
   const Case c = GetParam();
   Simulation lanes, one;
   lanes.series.every_n_steps = one.series.every_n_steps = 100;
-  run_case(lanes, c, 1);
-  run_case(one, c, 1, true);
+  const bool aged = c == Case::EepaSector;  // and through the ageing wrapper's lanes
+  run_case(lanes, c, 1, false, aged);
+  run_case(one, c, 1, true, aged);
   expect_busy(lanes, c);
   expect_identical(lanes, one);
   ASSERT_TRUE(lanes.system.record_valid && one.system.record_valid);

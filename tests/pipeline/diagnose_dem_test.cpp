@@ -9,6 +9,7 @@
 #include <iostream>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -110,33 +111,57 @@ TEST(DiagnoseDem, HiddenAgeingOnATimeLocusRankedFirstAndItsRefitReachesTheNoise)
 }
 
 // Issue 8 on the DEM: one stored locus with a hidden constant pull-off force. Ageing and pull_off both raise the
-// cohesion of that locus, so diagnose must report a tie and propose the test that separates them; the design
-// extended with the proposed test (run from the plan file diagnose writes) names pull_off.
-TEST(DiagnoseDem, OneStoredLocusTiesAgeingWithPullOffAndTheProposedTestResolvesIt) {
+// cohesion of that locus, so diagnose must report a tie and propose the test that separates them: the
+// instantaneous (0 h) locus, as the plan file kProposedPlan (diagnose writes it, the next test runs it).
+// The two halves are two tests (each about 10-15 min of tiny-cell replays), so that neither comes near ctest's
+// timeout and the two run side by side under ctest -j2.
+const std::string kPullOff = " --effect pull_off=-3e-4";
+const std::string kProposedPlan =
+    "[plan]\nname = next_test_1\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 800 1600 3200\nconsolidation_time_h = 0\n";
+
+// The [plan] lines of a plan file (comments and blank lines dropped).
+std::vector<std::string> plan_lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] != '#') out.push_back(line);
+  return out;
+}
+
+TEST(DiagnoseDem, OneStoredLocusTiesAgeingWithPullOffAndProposesTheInstantaneousLocus) {
   const fs::path d = fresh_dir("diag_dem_tie");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
-  const std::string effect = " --effect pull_off=-3e-4";
-  const fs::path an = measured_with(d, effect, kStoredPlan, "10%");
-  const std::string fit = kFit + kFrictionFree;
-  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + fit + " --out " + (d / "diag").string(),
-                       d / "diag.log"), 0) << slurp(d / "diag.log");
+  const fs::path an = measured_with(d, kPullOff, kStoredPlan, "10%");
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kFrictionFree +
+                           " --out " + (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
   const json j = read_json(d / "diag" / "diagnosis.json");
   EXPECT_EQ(j["verdict"], "ambiguous") << j.dump(2);
   ASSERT_FALSE(j.at("ties").empty()) << j.dump(2);
   const auto tied = j["ties"][0]["effects"].get<std::vector<std::string>>();
   EXPECT_NE(std::find(tied.begin(), tied.end(), "pull_off"), tied.end()) << j.dump(2);
+  EXPECT_NE(std::find(tied.begin(), tied.end(), "ageing"), tied.end()) << j.dump(2);
   ASSERT_FALSE(j.at("next_tests").empty()) << j.dump(2);
   const json& next = j["next_tests"][0];
   ASSERT_FALSE(next.at("separates").empty()) << j.dump(2);
+  const auto separated = next["separates"][0].get<std::vector<std::string>>();
+  EXPECT_NE(std::find(separated.begin(), separated.end(), "ageing"), separated.end()) << j.dump(2);
+  EXPECT_NE(std::find(separated.begin(), separated.end(), "pull_off"), separated.end()) << j.dump(2);
+  EXPECT_EQ(next["kind"], "storage_time") << j.dump(2);
   ASSERT_TRUE(next.contains("plan")) << j.dump(2);
+  // the plan diagnose wrote is the one the next test runs
+  EXPECT_EQ(plan_lines(slurp(next["plan"].get<std::string>())), plan_lines(kProposedPlan)) << slurp(next["plan"].get<std::string>());
   std::cout << "tie " << j["ties"][0].dump() << "\nproposed: " << next["sentence"] << "\n";
+  ::unsetenv("RSTDEM_DEM_CACHE");
+}
 
-  // the lab runs the proposed test too: the same synthetic truth on the extended design
-  const fs::path e = d / "extended";
-  fs::create_directories(e);
+// The lab runs the proposed test too: the same synthetic truth on the stored locus plus the proposed 0 h locus.
+TEST(DiagnoseDem, TheProposedInstantaneousLocusResolvesTheStoredLocusTie) {
+  const fs::path e = fresh_dir("diag_dem_tie_extended");
+  ::setenv("RSTDEM_DEM_CACHE", (e / "dem-runs").c_str(), 1);
   std::ofstream(e / "plan.ini") << kStoredPlan;
+  std::ofstream(e / "next_test_1.ini") << kProposedPlan;
   const std::string synth = "synth --config " + kModel + kBase + " --test " + (e / "plan.ini").string() + " " +
-                            next["plan"].get<std::string>() + effect + " --noise 10% --replicates 3 --seed 7 --out " +
+                            (e / "next_test_1.ini").string() + kPullOff + " --noise 10% --replicates 3 --seed 7 --out " +
                             (e / "synth").string();
   ASSERT_EQ(run_rstdem(synth, e / "synth.log"), 0) << slurp(e / "synth.log");
   std::string args;
@@ -144,8 +169,8 @@ TEST(DiagnoseDem, OneStoredLocusTiesAgeingWithPullOffAndTheProposedTestResolvesI
   for (const auto& a : es.at("analyse_args")) args += " " + a.get<std::string>();
   ASSERT_EQ(run_rstdem("analyse " + (e / "synth").string() + " --out " + (e / "analysis").string() + args + " -q", e / "analyse.log"), 0)
       << slurp(e / "analyse.log");
-  ASSERT_EQ(run_rstdem("diagnose --measured " + (e / "analysis").string() + " --model " + kModel + kBase + fit + " --out " +
-                           (e / "diag").string(), e / "diag.log"), 0) << slurp(e / "diag.log");
+  ASSERT_EQ(run_rstdem("diagnose --measured " + (e / "analysis").string() + " --model " + kModel + kBase + kFit +
+                           kFrictionFree + " --out " + (e / "diag").string(), e / "diag.log"), 0) << slurp(e / "diag.log");
   // The 0 h locus separates the pair it was proposed for: pull_off comes first and ageing is out of any tie.
   // Liquid bridges at the ambient moisture also add a cohesion independent of storage, so they may stay tied with
   // pull_off until a moisture level is varied; then diagnose must say so and propose that test.

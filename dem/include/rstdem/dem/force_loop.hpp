@@ -92,9 +92,13 @@ template <class Law, bool kRecord, bool kBuffered>
   // A batch closes at the first owner boundary at or after kBatchPairs touching pairs (42 doubles of lanes per pair,
   // about 50 kB: L1/L2), so it holds at most kBatchPairs - 1 + the largest owner's entry count.
   constexpr std::int32_t kBatchPairs = 128;
-  std::int32_t max_entries = 0;
-  for (std::size_t i = i0; i < i1; ++i) max_entries = std::max(max_entries, first[i + 1] - first[i]);
-  B.reserve(static_cast<std::size_t>(kBatchPairs + max_entries));
+  if (B.list_generation != L.generation || B.owners_begin != i0 || B.owners_end != i1 || L.generation == 0) {
+    std::int32_t max_entries = 0;
+    for (std::size_t i = i0; i < i1; ++i) max_entries = std::max(max_entries, first[i + 1] - first[i]);
+    B.max_entries = max_entries;
+    B.list_generation = L.generation, B.owners_begin = i0, B.owners_end = i1;
+  }
+  B.reserve(static_cast<std::size_t>(kBatchPairs + B.max_entries));
   PairInput* __restrict in = B.input.data();
   contact::ContactLanes lanes = B.lanes.view(0, s.settings.dt_s);
   lanes.want_tangential_magnitude = kRecord;
@@ -188,42 +192,68 @@ template <class Law, bool kRecord, bool kBuffered>
         c.rolling_z[b] = h.rolling_torque_Nm[2];
         c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
         c.adhesive_stiffness[b] = h.adhesive_stiffness;
+        if constexpr (Law::lanes_read_aged_adhesion) c.aged_adhesion[b] = h.aged_adhesion_N;
       }
     }
-    bool in_lanes = false;
-    if constexpr (Law::has_batch) {
-      in_lanes = nb > 0 && std::all_of(in, in + nb, [&](const PairInput& r) { return r.params == in[0].params; });
-      if (in_lanes) {
-        // history fields gathered in pass 2's first loop, stored back in pass 3
-#ifdef RSTDEM_LANES_AVX2_DISPATCH
-        if (cpu_has_avx2()) law_in_lanes_avx2<Law>(pp[in[0].params], c);
-        else law_in_lanes<Law>(pp[in[0].params], c);
-#else
-        law_in_lanes<Law>(pp[in[0].params], c);
-#endif
-      }
-    }
-    if (!in_lanes) {
+    // One contact through Law::compute on its history in place; the result into the lanes (and, for a batch in
+    // lanes, the updated history too, so that pass 3's store-back writes the values compute left).
+    auto one_contact = [&](std::int32_t b, bool history_to_lanes) {
       PairKinematics k;
       k.dt_s = dt;
-      for (std::int32_t b = 0; b < nb; ++b) {
-        k.normal = Vec3(c.nx[b], c.ny[b], c.nz[b]);
-        k.overlap_m = c.overlap[b];
-        k.rel_velocity_m_s = Vec3(c.vx[b], c.vy[b], c.vz[b]);
-        k.overlap_rate_m_s = c.overlap_rate[b];
-        k.rel_angular_velocity_rad_s = Vec3(c.wx[b], c.wy[b], c.wz[b]);
-        k.radius_i_m = c.ri[b];
-        k.radius_j_m = c.rj[b];
-        k.eff_radius_m = c.r_eff[b];
-        k.eff_mass_kg = c.m_eff[b];
-        const PairForce pf = Law::compute(pp[in[b].params], k, hist[in[b].entry]);
-        c.fx[b] = pf.force_on_i_N.x(), c.fy[b] = pf.force_on_i_N.y(), c.fz[b] = pf.force_on_i_N.z();
-        c.tix[b] = pf.torque_on_i_Nm.x(), c.tiy[b] = pf.torque_on_i_Nm.y(), c.tiz[b] = pf.torque_on_i_Nm.z();
-        c.tjx[b] = pf.torque_on_j_Nm.x(), c.tjy[b] = pf.torque_on_j_Nm.y(), c.tjz[b] = pf.torque_on_j_Nm.z();
-        c.normal_force[b] = pf.normal_force_N;
-        c.tangential_force[b] = pf.tangential_force_N;
+      k.normal = Vec3(c.nx[b], c.ny[b], c.nz[b]);
+      k.overlap_m = c.overlap[b];
+      k.rel_velocity_m_s = Vec3(c.vx[b], c.vy[b], c.vz[b]);
+      k.overlap_rate_m_s = c.overlap_rate[b];
+      k.rel_angular_velocity_rad_s = Vec3(c.wx[b], c.wy[b], c.wz[b]);
+      k.radius_i_m = c.ri[b];
+      k.radius_j_m = c.rj[b];
+      k.eff_radius_m = c.r_eff[b];
+      k.eff_mass_kg = c.m_eff[b];
+      ContactHistory& h = hist[in[b].entry];
+      const PairForce pf = Law::compute(pp[in[b].params], k, h);
+      c.fx[b] = pf.force_on_i_N.x(), c.fy[b] = pf.force_on_i_N.y(), c.fz[b] = pf.force_on_i_N.z();
+      c.tix[b] = pf.torque_on_i_Nm.x(), c.tiy[b] = pf.torque_on_i_Nm.y(), c.tiz[b] = pf.torque_on_i_Nm.z();
+      c.tjx[b] = pf.torque_on_j_Nm.x(), c.tjy[b] = pf.torque_on_j_Nm.y(), c.tjz[b] = pf.torque_on_j_Nm.z();
+      c.normal_force[b] = pf.normal_force_N;
+      c.tangential_force[b] = pf.tangential_force_N;
+      if (history_to_lanes) {
+        c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
+        c.spring_z[b] = h.tangential_spring_m[2];
+        c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
+        c.rolling_z[b] = h.rolling_torque_Nm[2];
+        c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
+        c.adhesive_stiffness[b] = h.adhesive_stiffness;
+      }
+    };
+    bool in_lanes = false;
+    if constexpr (Law::has_batch) {
+      in_lanes = nb > 0;
+      if (in_lanes) {
+        // The lanes take one material pair, the batch's majority (two kinds, e.g. powder-powder and powder-bar in
+        // the shear cell: the first pair's kind, else the other one); the others are then computed one by one
+        // over their lanes. A 128-pair batch of the shear cell touches a bar particle more often than not.
+        std::int32_t lane_params = in[0].params, same = 0;
+        for (std::int32_t b = 0; b < nb; ++b) same += in[b].params == lane_params;
+        if (2 * same < nb)
+          for (std::int32_t b = 0; b < nb; ++b)
+            if (in[b].params != in[0].params) {
+              lane_params = in[b].params;
+              break;
+            }
+        // history fields gathered in pass 2's first loop, stored back in pass 3
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+        if (cpu_has_avx2()) law_in_lanes_avx2<Law>(pp[lane_params], c);
+        else law_in_lanes<Law>(pp[lane_params], c);
+#else
+        law_in_lanes<Law>(pp[lane_params], c);
+#endif
+        if (same != nb)
+          for (std::int32_t b = 0; b < nb; ++b)
+            if (in[b].params != lane_params) one_contact(b, true);
       }
     }
+    if (!in_lanes)
+      for (std::int32_t b = 0; b < nb; ++b) one_contact(b, false);
 
     // Pass 3: the forces in the serial order (owner by owner, its entries ascending, then the owner's sum).
     std::int32_t b = 0;

@@ -28,6 +28,12 @@ struct PairBatch {
   // pass 2: kinematics, law state and results of the batch in lanes
   contact::LaneBuffers lanes;
 
+  // The largest owner's entry count over the owners [owners_begin, owners_end) of list `list_generation`
+  // (PairList::generation): sizes the batch; found once per list and range, not every step.
+  std::uint64_t list_generation = ~std::uint64_t{0};
+  std::size_t owners_begin = 0, owners_end = 0;
+  std::int32_t max_entries = 0;
+
   void reserve(std::size_t n) {
     if (n <= capacity) return;
     input.resize(n);

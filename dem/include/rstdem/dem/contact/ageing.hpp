@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "rstdem/dem/contact/lanes.hpp"
 #include "rstdem/dem/contact/pair.hpp"
 #include "rstdem/dem/contact/sub_model.hpp"
 
@@ -58,6 +59,23 @@ struct WithAgeing {
       r.adhesive_offset_N += h.aged_adhesion_N;
     }
     return r;
+  }
+  /// compute() in lanes (lanes.hpp), when the inner model has a batch form: the inner lanes, then the aged term
+  /// with compute()'s operations (same bits per lane). Every shear-cell replay runs through this wrapper
+  /// (scenarios/shear_cell.cpp), aged or not, so without it no replay would use the lanes.
+  static constexpr bool reads_aged_adhesion = true;
+  static void compute_batch(const Params& p, const ContactLanes& lanes)
+    requires requires { Inner::compute_batch(p, lanes); }
+  {
+    Inner::compute_batch(p, lanes);
+    const ContactLanes c = lanes;  // a local copy: its pointers stay in registers
+#pragma omp simd
+    for (std::int32_t b = 0; b < c.n; ++b) {
+      const double aged = c.aged_adhesion[b];
+      const bool on = aged != 0.0 && c.overlap[b] > 0.0;
+      c.normal_force[b] = lane_select(on, c.normal_force[b] - aged, c.normal_force[b]);
+      c.adhesive_offset[b] = lane_select(on, c.adhesive_offset[b] + aged, c.adhesive_offset[b]);
+    }
   }
   static double interaction_range_m(const Params& p, double ri, double rj) { return Inner::interaction_range_m(p, ri, rj); }
 };

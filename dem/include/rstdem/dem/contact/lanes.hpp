@@ -7,8 +7,9 @@
 // operations in the same order as the one-contact code, so every lane gives the bits of the one-contact call
 // (no FMA contraction, -ffp-contract=off; square root and division are correctly rounded in SIMD as in scalar
 // code). tests/dem/contact_lanes_test.cpp checks that equality for every batch form. A law whose three sub-models
-// all have a batch form (ContactLaw::has_batch) runs through it; any other law (ageing, liquid bridges) calls the
+// all have a batch form (ContactLaw::has_batch) runs through it; any other law (liquid bridges) calls the
 // one-contact form per pair, which is always correct. A batch form may only use the history fields below.
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -25,6 +26,9 @@ struct ContactLanes {
   // history (ContactHistory fields), read and written in place
   double *spring_x, *spring_y, *spring_z, *rolling_x, *rolling_y, *rolling_z, *plastic_overlap, *previous_overlap,
       *adhesive_stiffness;
+  // read-only history: the storage-aged pull-off (contact/ageing.hpp), gathered only for a law that reads it
+  // (ContactLaw::lanes_read_aged_adhesion)
+  double* aged_adhesion;
   // result (PairForce)
   double *fx, *fy, *fz, *tix, *tiy, *tiz, *tjx, *tjy, *tjz, *tangential_force;
   // a normal model's scratch: lanes its batch form leaves to the one-contact form (1.0, else 0.0;
@@ -42,9 +46,21 @@ inline double lane_select(bool condition, double a, double b) { return condition
 inline double lane_max(double a, double b) { return lane_select(a < b, b, a); }
 inline double lane_min(double a, double b) { return lane_select(b < a, b, a); }
 
+/// project_keeping_length (sub_model.hpp) in a lane: the same operations, with Eigen's 3-vector reductions
+/// ((x + y) + z), on the components (x, y, z) of a history vector and the normal (nx, ny, nz).
+[[gnu::always_inline]] inline void lane_project_keeping_length(double nx, double ny, double nz, double& x, double& y,
+                                                              double& z) {
+  const double stored_length = std::sqrt(x * x + y * y + z * z);
+  const double along_normal = x * nx + y * ny + z * nz;
+  x = x - along_normal * nx, y = y - along_normal * ny, z = z - along_normal * nz;
+  const double projected_length = std::sqrt(x * x + y * y + z * z);
+  const double restore = lane_select(projected_length > 0.0, stored_length / projected_length, 0.0);
+  x = x * restore, y = y * restore, z = z * restore;
+}
+
 /// Owning storage behind a ContactLanes view.
 struct LaneBuffers {
-  std::vector<double> kin[15], normal[4], history[9], result[10], scratch[3];
+  std::vector<double> kin[15], normal[4], history[10], result[10], scratch[3];
   std::vector<double> scalar_lane;
   std::size_t capacity = 0;
 
@@ -69,8 +85,8 @@ struct LaneBuffers {
     double** nr[] = {&c.normal_force, &c.normal_stiffness, &c.contact_radius, &c.adhesive_offset};
     for (int q = 0; q < 4; ++q) *nr[q] = normal[q].data();
     double** h[] = {&c.spring_x, &c.spring_y, &c.spring_z, &c.rolling_x, &c.rolling_y, &c.rolling_z,
-                    &c.plastic_overlap, &c.previous_overlap, &c.adhesive_stiffness};
-    for (int q = 0; q < 9; ++q) *h[q] = history[q].data();
+                    &c.plastic_overlap, &c.previous_overlap, &c.adhesive_stiffness, &c.aged_adhesion};
+    for (int q = 0; q < 10; ++q) *h[q] = history[q].data();
     double** r[] = {&c.fx, &c.fy, &c.fz, &c.tix, &c.tiy, &c.tiz, &c.tjx, &c.tjy, &c.tjz, &c.tangential_force};
     for (int q = 0; q < 10; ++q) *r[q] = result[q].data();
     c.scalar_lane = scalar_lane.data();

@@ -58,6 +58,9 @@ struct ContactLaw {
     Rolling::apply_batch(p.rolling, c);
   };
 
+  /// The normal model's batch form reads the aged pull-off (contact/ageing.hpp): the engine gathers that lane too.
+  static constexpr bool lanes_read_aged_adhesion = requires { Normal::reads_aged_adhesion; };
+
   /// compute() for c.n contacts in lanes, same bits per lane (tests/dem/contact_lanes_test.cpp).
   static void compute_batch(const Params& p, const ContactLanes& lanes)
     requires has_batch

@@ -38,11 +38,7 @@ struct TypeC {
                     PairForce& out) {
     const Vec3& n = k.normal;
     Eigen::Map<Vec3> spring_torque(h.rolling_torque_Nm);
-    // Keep the stored torque in the tangent plane, length preserved (as the Mindlin spring).
-    const double stored = spring_torque.norm();
-    spring_torque -= spring_torque.dot(n) * n;
-    const double projected = spring_torque.norm();
-    spring_torque *= projected > 0.0 ? stored / projected : 0.0;
+    project_keeping_length(n, spring_torque);  // in the tangent plane, length kept (as the Mindlin spring)
 
     const Vec3 rolling_velocity = k.rel_angular_velocity_rad_s - k.rel_angular_velocity_rad_s.dot(n) * n;
     const double r_star = k.eff_radius_m;
@@ -75,12 +71,7 @@ struct TypeC {
     for (std::int32_t b = 0; b < c.n; ++b) {
       const double nx = c.nx[b], ny = c.ny[b], nz = c.nz[b];
       double mx = c.rolling_x[b], my = c.rolling_y[b], mz = c.rolling_z[b];
-      const double stored = std::sqrt(mx * mx + my * my + mz * mz);
-      const double m_n = mx * nx + my * ny + mz * nz;
-      mx = mx - m_n * nx, my = my - m_n * ny, mz = mz - m_n * nz;
-      const double projected = std::sqrt(mx * mx + my * my + mz * mz);
-      const double restore = lane_select(projected > 0.0, stored / projected, 0.0);
-      mx = mx * restore, my = my * restore, mz = mz * restore;
+      lane_project_keeping_length(nx, ny, nz, mx, my, mz);
 
       const double wx = c.wx[b], wy = c.wy[b], wz = c.wz[b];
       const double w_n = wx * nx + wy * ny + wz * nz;

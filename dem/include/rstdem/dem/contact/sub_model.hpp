@@ -32,6 +32,18 @@ inline double restitution_damping_factor(double restitution) {
   return -2.0 * std::sqrt(5.0 / 6.0) * log_e / std::sqrt(log_e * log_e + M_PI * M_PI);
 }
 
+/// A history vector (Mindlin spring, type C spring torque) kept in the current tangent plane with its length: the
+/// normal part projected out, then the stored length restored (0 if nothing is left), so that a turning normal
+/// neither creates nor destroys stored energy (LAMMPS granular "rotate history"). One-contact form;
+/// lane_project_keeping_length (lanes.hpp) is the same operations on components.
+template <class V>
+inline void project_keeping_length(const Vec3& n, V&& v) {
+  const double stored_length = v.norm();
+  v -= v.dot(n) * n;
+  const double projected_length = v.norm();
+  v *= projected_length > 0.0 ? stored_length / projected_length : 0.0;
+}
+
 template <class M>
 concept NormalSubModel = requires(const typename M::Params& p, const PairKinematics& k, ContactHistory& h,
                                   const PairMaterial& pm) {

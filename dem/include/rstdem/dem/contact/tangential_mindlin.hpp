@@ -33,12 +33,7 @@ struct Mindlin {
                     PairForce& out) {
     const Vec3& n = k.normal;
     Eigen::Map<Vec3> spring(h.tangential_spring_m);
-    // Keep the spring in the current tangent plane: project out the normal part and restore the length
-    // (LAMMPS granular "rotate history"), so a turning normal neither creates nor destroys stored energy.
-    const double stored_length = spring.norm();
-    spring -= spring.dot(n) * n;
-    const double projected_length = spring.norm();
-    spring *= projected_length > 0.0 ? stored_length / projected_length : 0.0;
+    project_keeping_length(n, spring);  // in the current tangent plane, length kept
 
     const Vec3 tangential_velocity = k.rel_velocity_m_s - k.rel_velocity_m_s.dot(n) * n;
     spring += tangential_velocity * k.dt_s;
@@ -93,12 +88,7 @@ struct Mindlin {
     for (std::int32_t b = 0; b < c.n; ++b) {
       const double nx = c.nx[b], ny = c.ny[b], nz = c.nz[b];
       double sx = c.spring_x[b], sy = c.spring_y[b], sz = c.spring_z[b];
-      const double stored_length = std::sqrt(sx * sx + sy * sy + sz * sz);
-      const double spring_n = sx * nx + sy * ny + sz * nz;
-      sx = sx - spring_n * nx, sy = sy - spring_n * ny, sz = sz - spring_n * nz;
-      const double projected_length = std::sqrt(sx * sx + sy * sy + sz * sz);
-      const double restore = lane_select(projected_length > 0.0, stored_length / projected_length, 0.0);
-      sx = sx * restore, sy = sy * restore, sz = sz * restore;
+      lane_project_keeping_length(nx, ny, nz, sx, sy, sz);
 
       const double vx = c.vx[b], vy = c.vy[b], vz = c.vz[b];
       const double v_n = vx * nx + vy * ny + vz * nz;
