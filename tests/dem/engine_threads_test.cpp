@@ -265,6 +265,25 @@ TEST_P(EngineThreads, ContactLanesGiveTheBitsOfTheOneContactPath) {
   expect_same(lanes.system.record.tangential_force_N, one.system.record.tangential_force_N, "recorded tangential force");
 }
 
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+// The portable build compiles the pair loop and the lane law twice, for the baseline and for AVX2, and picks one at
+// run time (force_loop.hpp): both copies must give the same bits (no FMA in either).
+TEST_P(EngineThreads, BaselineAndAvx2CopiesGiveTheSameBits) {
+  const Case c = GetParam();
+  bool& avx2 = detail::avx2_copies_enabled();
+  if (!avx2) GTEST_SKIP() << "this CPU has no AVX2: only the baseline copy can run";
+  Simulation wide, baseline;
+  wide.series.every_n_steps = baseline.series.every_n_steps = 100;
+  const bool aged = c == Case::EepaSector;
+  run_case(wide, c, 1, false, aged);
+  avx2 = false;
+  run_case(baseline, c, 1, false, aged);
+  avx2 = true;
+  expect_busy(wide, c);
+  expect_identical(wide, baseline);
+}
+#endif
+
 TEST_P(EngineThreads, CheckpointResumeAcrossThreadCounts) {
   const Case c = GetParam();
   Simulation ref;

@@ -28,9 +28,10 @@ struct LawTables {
 namespace detail {
 
 // The law over a batch in lanes (contact/lanes.hpp). On x86-64 built for the baseline (SSE2, 2 lanes) a second copy
-// is compiled for AVX2 (4 lanes) and chosen at run time: the lanes only pay with the wider vectors for the cheap
-// Hertz-Mindlin law (bench/README.md, "Why the kernel is not at 2x"). No FMA either way (-ffp-contract=off; the
-// target adds no "fma"), so both copies give the same bits.
+// is compiled for AVX2 (4 lanes) and chosen at run time, and so is the whole pair loop (pair_range_avx2): the lanes
+// only pay with the wider vectors for the cheap Hertz-Mindlin law, and the AVX2 pair loop adds 5 % (Hertz) and
+// 30 % (EEPA + type C) more (bench/README.md, "Contact lanes"). No FMA either way (-ffp-contract=off; the target
+// adds no "fma"), so both copies give the same bits (EngineThreads.BaselineAndAvx2CopiesGiveTheSameBits).
 template <class Law>
 [[gnu::flatten, gnu::noinline]] void law_in_lanes(const typename Law::Params& p, const contact::ContactLanes& c) {
   Law::compute_batch(p, c);
@@ -42,10 +43,12 @@ template <class Law>
                                                                             const contact::ContactLanes& c) {
   Law::compute_batch(p, c);
 }
-inline bool cpu_has_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
+/// Whether the AVX2 copies run: the CPU's answer, settable so that a test can run both copies on one machine.
+inline bool& avx2_copies_enabled() {
+  static bool yes = __builtin_cpu_supports("avx2");
   return yes;
 }
+inline bool cpu_has_avx2() { return avx2_copies_enabled(); }
 #endif
 
 // Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 tests the entries of a
@@ -58,8 +61,9 @@ inline bool cpu_has_avx2() {
 // halves are rounded into the buffer as the serial code rounds them before the subtraction; see CMakeLists).
 // flatten: inline the whole law into the loop (GCC otherwise keeps e.g. the Mindlin update as a call per
 // contact); on the worker functions, not on compute_forces, whose OpenMP region is outlined into a new function.
-template <class Law, bool kRecord, bool kBuffered>
-[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, PairBatch& B, std::size_t i0, std::size_t i1) {
+template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
+[[gnu::always_inline]] inline void pair_range_body(System& s, const LawTables<Law>& t, PairBatch& B, std::size_t i0,
+                                                   std::size_t i1) {
   using contact::PairForce;
   using contact::PairKinematics;
   Particles& P = s.particles;
@@ -242,7 +246,7 @@ template <class Law, bool kRecord, bool kBuffered>
             }
         // history fields gathered in pass 2's first loop, stored back in pass 3
 #ifdef RSTDEM_LANES_AVX2_DISPATCH
-        if (cpu_has_avx2()) law_in_lanes_avx2<Law>(pp[lane_params], c);
+        if constexpr (kAvx2) law_in_lanes_avx2<Law>(pp[lane_params], c);
         else law_in_lanes<Law>(pp[lane_params], c);
 #else
         law_in_lanes<Law>(pp[lane_params], c);
@@ -315,6 +319,23 @@ template <class Law, bool kRecord, bool kBuffered>
       }
     }
   }
+}
+
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+// The whole pair loop (neighbour test, gather, law, apply) compiled for AVX2 too, chosen at run time (no FMA).
+template <class Law, bool kRecord, bool kBuffered>
+[[gnu::flatten, gnu::noinline, gnu::target("avx2")]] void pair_range_avx2(System& s, const LawTables<Law>& t,
+                                                                          PairBatch& B, std::size_t i0, std::size_t i1) {
+  pair_range_body<Law, kRecord, kBuffered, true>(s, t, B, i0, i1);
+}
+#endif
+
+template <class Law, bool kRecord, bool kBuffered>
+[[gnu::flatten]] void pair_range(System& s, const LawTables<Law>& t, PairBatch& B, std::size_t i0, std::size_t i1) {
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+  if (cpu_has_avx2()) return pair_range_avx2<Law, kRecord, kBuffered>(s, t, B, i0, i1);
+#endif
+  pair_range_body<Law, kRecord, kBuffered, false>(s, t, B, i0, i1);
 }
 
 // Buffered pairs into f/tq for the mixed particles mixed_particles[m0, m1), in the serial loop's order: halves from
