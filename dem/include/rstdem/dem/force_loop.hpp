@@ -235,7 +235,8 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
       if (in_lanes) {
         // The lanes take one material pair, the batch's majority (two kinds, e.g. powder-powder and powder-bar in
         // the shear cell: the first pair's kind, else the other one); the others are then computed one by one
-        // over their lanes. A 128-pair batch of the shear cell touches a bar particle more often than not.
+        // over their lanes. With all-or-nothing batches the lane law had 4 % of a tiny-cell replay's samples, with
+        // this 21 % (perf record -e cpu-clock): most of the cell's batches hold a powder-bar pair.
         std::int32_t lane_params = in[0].params, same = 0;
         for (std::int32_t b = 0; b < nb; ++b) same += in[b].params == lane_params;
         if (2 * same < nb)
