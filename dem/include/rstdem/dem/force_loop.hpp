@@ -51,6 +51,25 @@ inline bool& avx2_copies_enabled() {
 inline bool cpu_has_avx2() { return avx2_copies_enabled(); }
 #endif
 
+// The history fields the lanes carry (lanes.hpp), into lane b and back; the read-only aged_adhesion lane is
+// gathered separately, only for a law that reads it.
+inline void history_into_lanes(const ContactHistory& h, const contact::ContactLanes& c, std::int32_t b) {
+  c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
+  c.spring_z[b] = h.tangential_spring_m[2];
+  c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
+  c.rolling_z[b] = h.rolling_torque_Nm[2];
+  c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
+  c.adhesive_stiffness[b] = h.adhesive_stiffness;
+}
+inline void lanes_into_history(const contact::ContactLanes& c, std::int32_t b, ContactHistory& h) {
+  h.tangential_spring_m[0] = c.spring_x[b], h.tangential_spring_m[1] = c.spring_y[b];
+  h.tangential_spring_m[2] = c.spring_z[b];
+  h.rolling_torque_Nm[0] = c.rolling_x[b], h.rolling_torque_Nm[1] = c.rolling_y[b];
+  h.rolling_torque_Nm[2] = c.rolling_z[b];
+  h.plastic_overlap_m = c.plastic_overlap[b], h.previous_overlap_m = c.previous_overlap[b];
+  h.adhesive_stiffness = c.adhesive_stiffness[b];
+}
+
 // Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 tests the entries of a
 // block of owners and appends the touching ones, pass 2 evaluates the law for the whole batch, pass 3 applies the
 // forces in the order of the one-pair-at-a-time loop. Serial (kBuffered = false): i's sum and j's half go
@@ -190,12 +209,7 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
       c.m_eff[b] = mi * mj / (mi + mj);
       if constexpr (Law::has_batch) {
         const ContactHistory& h = hist[kk];
-        c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
-        c.spring_z[b] = h.tangential_spring_m[2];
-        c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
-        c.rolling_z[b] = h.rolling_torque_Nm[2];
-        c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
-        c.adhesive_stiffness[b] = h.adhesive_stiffness;
+        history_into_lanes(h, c, b);
         if constexpr (Law::lanes_read_aged_adhesion) c.aged_adhesion[b] = h.aged_adhesion_N;
       }
     }
@@ -220,14 +234,7 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
       c.tjx[b] = pf.torque_on_j_Nm.x(), c.tjy[b] = pf.torque_on_j_Nm.y(), c.tjz[b] = pf.torque_on_j_Nm.z();
       c.normal_force[b] = pf.normal_force_N;
       c.tangential_force[b] = pf.tangential_force_N;
-      if (history_to_lanes) {
-        c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
-        c.spring_z[b] = h.tangential_spring_m[2];
-        c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
-        c.rolling_z[b] = h.rolling_torque_Nm[2];
-        c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
-        c.adhesive_stiffness[b] = h.adhesive_stiffness;
-      }
+      if (history_to_lanes) history_into_lanes(h, c, b);
     };
     bool in_lanes = false;
     if constexpr (Law::has_batch) {
@@ -273,13 +280,7 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
         const ImageTransform& im = images[code];
         if constexpr (Law::has_batch) {
           if (in_lanes) {
-            ContactHistory& h = hist[kk];
-            h.tangential_spring_m[0] = c.spring_x[b], h.tangential_spring_m[1] = c.spring_y[b];
-            h.tangential_spring_m[2] = c.spring_z[b];
-            h.rolling_torque_Nm[0] = c.rolling_x[b], h.rolling_torque_Nm[1] = c.rolling_y[b];
-            h.rolling_torque_Nm[2] = c.rolling_z[b];
-            h.plastic_overlap_m = c.plastic_overlap[b], h.previous_overlap_m = c.previous_overlap[b];
-            h.adhesive_stiffness = c.adhesive_stiffness[b];
+            lanes_into_history(c, b, hist[kk]);
           }
         }
         const Vec3 force(c.fx[b], c.fy[b], c.fz[b]);
