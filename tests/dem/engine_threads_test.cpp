@@ -45,23 +45,10 @@ LawTables<Law> single_tables(const Material& m, const WallMaterial& w, const Con
   return t;
 }
 
-// Two materials as in the shear cell (scenarios/shear_cell.cpp): material 1 meets everything with the wall
-// parameters, so a batch of pairs mixes two parameter sets (the lanes take one, the others go one by one).
-template <class Law>
-LawTables<Law> two_tables(const Material& m, const WallMaterial& w, const ContactOptions& o) {
-  LawTables<Law> t;
-  t.n_materials = 2;
-  const auto pp = contact::make_particle_params<Law>(m, o);
-  const auto pw = contact::make_wall_params<Law>(m, w, o);
-  t.particle_pair = {pp, pw, pw, pw};
-  t.particle_wall = {pw, pw};
-  return t;
-}
-
 // one_contact_path: the same physics through a law without a batch form (test::OneContactOnly), so the engine
 // evaluates it one contact at a time. aged: the EEPA case through the ageing wrapper (in lanes or not) with an
 // aged pull-off on every other contact at the start of the shear (set_aged_contacts), as a storage stage leaves it,
-// and every 6th particle of material 1 (two_tables).
+// and every 6th particle of material 1 (powder_and_equipment_tables: batches mix two parameter sets).
 void build(Simulation& sim, Case c, bool one_contact_path = false, bool aged = false) {
   System& s = sim.system;
   const bool eepa = c == Case::EepaSector;
@@ -128,7 +115,7 @@ void build(Simulation& sim, Case c, bool one_contact_path = false, bool aged = f
     if (eepa) {
       using Law = ContactLaw<test::OneContactOnly<normal::WithAgeing<normal::Eepa>>, tangential::Mindlin, rolling::TypeC>;
       static_assert(!Law::has_batch && Aged::has_batch && Aged::lanes_read_aged_adhesion);
-      if (aged) sim.set_law(two_tables<Law>(m, w, o), "aged_eepa_mindlin_type_c_one_contact");
+      if (aged) sim.set_law(powder_and_equipment_tables<Law>(m, w, o), "aged_eepa_mindlin_type_c_one_contact");
       else sim.set_law(single_tables<Law>(m, w, o), "eepa_mindlin_type_c_one_contact");
     } else {
       using Law = ContactLaw<test::OneContactOnly<normal::Hertz>, tangential::Mindlin, rolling::None>;
@@ -136,7 +123,7 @@ void build(Simulation& sim, Case c, bool one_contact_path = false, bool aged = f
       sim.set_law(single_tables<Law>(m, w, o), "hertz_mindlin_one_contact");
     }
   } else if (aged) {
-    sim.set_law(two_tables<Aged>(m, w, o), "aged_eepa_mindlin_type_c");
+    sim.set_law(powder_and_equipment_tables<Aged>(m, w, o), "aged_eepa_mindlin_type_c");
   }
   sim.record_every_n_steps = 7;  // recording and non-recording steps
 }

@@ -19,29 +19,15 @@ namespace {
 constexpr int kBarMaterial = 1;
 constexpr double kPi = std::numbers::pi;
 
-template <class Law>
-LawTables<Law> two_material_tables(const Material& m, const WallMaterial& w, const ContactOptions& o) {
-  // Material 0: the powder; material 1: the bars (equipment). Powder-bar contacts are particle-wall contacts
-  // (Hertz-Mindlin, wall friction, no adhesion; thesis §4.2), evaluated sphere-sphere.
-  LawTables<Law> t;
-  t.n_materials = 2;
-  t.n_wall_materials = 1;
-  const auto pp = contact::make_particle_params<Law>(m, o);
-  const auto pw = contact::make_wall_params<Law>(m, w, o);
-  t.particle_pair = {pp, pw, pw, pw};
-  t.particle_wall = {pw, pw};
-  return t;
-}
-
 template <class Normal>
 void set_law_for(Simulation& sim, const DemConfig& c, const std::string& suffix = "") {
   using namespace contact;
   const Material& m = c.model.material;
   if (c.contact.rolling_model == RollingModel::type_c)
-    sim.set_law(two_material_tables<ContactLaw<normal::WithAgeing<Normal>, tangential::Mindlin, rolling::TypeC>>(m, c.wall, c.contact),
+    sim.set_law(powder_and_equipment_tables<ContactLaw<normal::WithAgeing<Normal>, tangential::Mindlin, rolling::TypeC>>(m, c.wall, c.contact),
                 "aged_" + std::string(to_string(c.contact.normal_model)) + "_mindlin_type_c" + suffix);
   else
-    sim.set_law(two_material_tables<ContactLaw<normal::WithAgeing<Normal>, tangential::Mindlin, rolling::None>>(m, c.wall, c.contact),
+    sim.set_law(powder_and_equipment_tables<ContactLaw<normal::WithAgeing<Normal>, tangential::Mindlin, rolling::None>>(m, c.wall, c.contact),
                 "aged_" + std::string(to_string(c.contact.normal_model)) + "_mindlin" + suffix);
 }
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "rstdem/dem/contact/law.hpp"
 #include "rstdem/dem/force_loop.hpp"
 #include "rstdem/dem/material.hpp"
 #include "rstdem/dem/system.hpp"
@@ -106,6 +107,21 @@ void Simulation::set_law(LawTables<Law> tables, std::string name) {
   s->law = std::move(name);
   stepper_ = std::move(s);
   system.forces_valid = false;
+}
+
+/// Law tables for two materials, as in the shear cell: material 0 the powder, material 1 the equipment (bars).
+/// Powder-bar and bar-bar contacts use the particle-wall parameters (wall friction, no adhesion; thesis §4.2),
+/// evaluated sphere-sphere.
+template <class Law>
+LawTables<Law> powder_and_equipment_tables(const Material& m, const WallMaterial& w, const ContactOptions& o) {
+  LawTables<Law> t;
+  t.n_materials = 2;
+  t.n_wall_materials = 1;
+  const auto pp = contact::make_particle_params<Law>(m, o);
+  const auto pw = contact::make_wall_params<Law>(m, w, o);
+  t.particle_pair = {pp, pw, pw, pw};
+  t.particle_wall = {pw, pw};
+  return t;
 }
 
 /// Engine-side properties of a contact-law material.
