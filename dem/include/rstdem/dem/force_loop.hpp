@@ -51,23 +51,27 @@ inline bool& avx2_copies_enabled() {
 inline bool cpu_has_avx2() { return avx2_copies_enabled(); }
 #endif
 
-// The history fields the lanes carry (lanes.hpp), into lane b and back; the read-only aged_adhesion lane is
-// gathered separately, only for a law that reads it.
-inline void history_into_lanes(const ContactHistory& h, const contact::ContactLanes& c, std::int32_t b) {
-  c.spring_x[b] = h.tangential_spring_m[0], c.spring_y[b] = h.tangential_spring_m[1];
-  c.spring_z[b] = h.tangential_spring_m[2];
-  c.rolling_x[b] = h.rolling_torque_Nm[0], c.rolling_y[b] = h.rolling_torque_Nm[1];
-  c.rolling_z[b] = h.rolling_torque_Nm[2];
-  c.plastic_overlap[b] = h.plastic_overlap_m, c.previous_overlap[b] = h.previous_overlap_m;
-  c.adhesive_stiffness[b] = h.adhesive_stiffness;
+// The history fields the lanes carry (lanes.hpp), into lane b of a lane block of stride S and back; the read-only
+// aged_adhesion lane is gathered separately, only for a law that reads it.
+template <std::size_t S>
+[[gnu::always_inline]] inline void history_into_lanes(const ContactHistory& h, double* ln, std::int32_t b) {
+  using namespace contact;
+  ln[kLaneSpringX * S + b] = h.tangential_spring_m[0], ln[kLaneSpringY * S + b] = h.tangential_spring_m[1];
+  ln[kLaneSpringZ * S + b] = h.tangential_spring_m[2];
+  ln[kLaneRollingX * S + b] = h.rolling_torque_Nm[0], ln[kLaneRollingY * S + b] = h.rolling_torque_Nm[1];
+  ln[kLaneRollingZ * S + b] = h.rolling_torque_Nm[2];
+  ln[kLanePlasticOverlap * S + b] = h.plastic_overlap_m, ln[kLanePreviousOverlap * S + b] = h.previous_overlap_m;
+  ln[kLaneAdhesiveStiffness * S + b] = h.adhesive_stiffness;
 }
-inline void lanes_into_history(const contact::ContactLanes& c, std::int32_t b, ContactHistory& h) {
-  h.tangential_spring_m[0] = c.spring_x[b], h.tangential_spring_m[1] = c.spring_y[b];
-  h.tangential_spring_m[2] = c.spring_z[b];
-  h.rolling_torque_Nm[0] = c.rolling_x[b], h.rolling_torque_Nm[1] = c.rolling_y[b];
-  h.rolling_torque_Nm[2] = c.rolling_z[b];
-  h.plastic_overlap_m = c.plastic_overlap[b], h.previous_overlap_m = c.previous_overlap[b];
-  h.adhesive_stiffness = c.adhesive_stiffness[b];
+template <std::size_t S>
+[[gnu::always_inline]] inline void lanes_into_history(const double* ln, std::int32_t b, ContactHistory& h) {
+  using namespace contact;
+  h.tangential_spring_m[0] = ln[kLaneSpringX * S + b], h.tangential_spring_m[1] = ln[kLaneSpringY * S + b];
+  h.tangential_spring_m[2] = ln[kLaneSpringZ * S + b];
+  h.rolling_torque_Nm[0] = ln[kLaneRollingX * S + b], h.rolling_torque_Nm[1] = ln[kLaneRollingY * S + b];
+  h.rolling_torque_Nm[2] = ln[kLaneRollingZ * S + b];
+  h.plastic_overlap_m = ln[kLanePlasticOverlap * S + b], h.previous_overlap_m = ln[kLanePreviousOverlap * S + b];
+  h.adhesive_stiffness = ln[kLaneAdhesiveStiffness * S + b];
 }
 
 // Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 tests the entries of a
@@ -112,19 +116,14 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
   const typename Law::Params* pp = t.particle_pair.data();
   ContactRecord& rec = s.record;
 
-  // A batch closes at the first owner boundary at or after kBatchPairs touching pairs (42 doubles of lanes per pair,
-  // about 50 kB: L1/L2), so it holds at most kBatchPairs - 1 + the largest owner's entry count.
-  constexpr std::int32_t kBatchPairs = 128;
-  if (B.list_generation != L.generation || B.owners_begin != i0 || B.owners_end != i1 || L.generation == 0) {
-    std::int32_t max_entries = 0;
-    for (std::size_t i = i0; i < i1; ++i) max_entries = std::max(max_entries, first[i + 1] - first[i]);
-    B.max_entries = max_entries;
-    B.list_generation = L.generation, B.owners_begin = i0, B.owners_end = i1;
-  }
-  B.reserve(static_cast<std::size_t>(kBatchPairs + B.max_entries));
+  constexpr std::int32_t kTargetPairs = PairBatch::kTargetPairs, kCapacity = PairBatch::kCapacity;
+  constexpr std::size_t S = PairBatch::kStride;
+  B.reserve();
   PairInput* __restrict in = B.input.data();
+  double* ln = B.lanes.block.data();  // field f, lane b: ln[f * S + b] (lanes.hpp, LaneField)
   contact::ContactLanes lanes = B.lanes.view(0, s.settings.dt_s);
   lanes.want_tangential_magnitude = kRecord;
+  using namespace contact;  // the LaneField names
 
   auto clear_slot = [&](std::size_t j, std::int32_t kk) {
     if constexpr (kBuffered) {
@@ -137,80 +136,105 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
 
   const double dt = s.settings.dt_s;
   std::size_t i = i0;
+  // Where owner i's entries resume: first[i], or inside its entries when it was split over two batches; then
+  // its force and torque sums so far are carried (the same additions in the same order as in one batch).
+  std::int32_t resume = i0 < i1 ? first[i0] : 0;
+  double carry[6] = {0, 0, 0, 0, 0, 0};
+  bool carrying = false;
   while (i < i1) {
     // Pass 1: neighbour test; touching entries into the batch, separated ones lose their history.
     const std::size_t block_begin = i;
     std::int32_t nb = 0;
-    for (; i < i1 && nb < kBatchPairs; ++i) {
-      const std::int32_t kb = first[i], ke = first[i + 1];
-      if (kb == ke) continue;
-      const Vec3 xi = x[i];
-      const double ri = rad[i];
-      const std::int32_t mat_row = mat[i] * M;
-      for (std::int32_t kk = kb; kk < ke; ++kk) {
-        const auto j = static_cast<std::size_t>(nj[kk]);
-        const std::uint8_t code = img[kk];
-        const ImageTransform& im = images[code];
-        const Vec3 xj = code ? im.apply(x[j]) : x[j];
-        const Vec3 d = xi - xj;
-        const double r2 = d.squaredNorm();
-        const double rj = rad[j];
-        const std::int32_t pidx = mat_row + mat[j];
-        const double cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
-        // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every entry
-        // is written into slot nb, and nb only advances for a touching one. r2 == 0 (coincident centres: no
-        // defined normal; cannot arise from a valid state) is skipped, as at separation but keeping the history.
-        const bool near = r2 < cut * cut && r2 > 0.0;
-        if (!near && (touching[kk] || !(r2 > 0.0))) {  // rare: a contact ends (or coincident centres)
-          if (r2 > 0.0) {
-            hist[kk] = ContactHistory{};
-            touching[kk] = 0;
+    bool split = false;  // the block's last owner continues in the next batch
+    while (i < i1) {
+      const std::int32_t ke = first[i + 1];
+      // every tested entry is written into slot nb (below), so at most kCapacity entries per batch
+      const std::int32_t stop = std::min(ke, resume + (kCapacity - nb));
+      if (resume < stop) {
+        const Vec3 xi = x[i];
+        const double ri = rad[i];
+        const std::int32_t mat_row = mat[i] * M;
+        for (std::int32_t kk = resume; kk < stop; ++kk) {
+          const auto j = static_cast<std::size_t>(nj[kk]);
+          const std::uint8_t code = img[kk];
+          const ImageTransform& im = images[code];
+          const Vec3 xj = code ? im.apply(x[j]) : x[j];
+          const Vec3 d = xi - xj;
+          const double r2 = d.squaredNorm();
+          const double rj = rad[j];
+          const std::int32_t pidx = mat_row + mat[j];
+          const double cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
+          // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every
+          // entry is written into slot nb, and nb only advances for a touching one. r2 == 0 (coincident centres:
+          // no defined normal; cannot arise from a valid state) is skipped, as at separation but keeping the
+          // history.
+          const bool near = r2 < cut * cut && r2 > 0.0;
+          if (!near && (touching[kk] || !(r2 > 0.0))) {  // rare: a contact ends (or coincident centres)
+            if (r2 > 0.0) {
+              hist[kk] = ContactHistory{};
+              touching[kk] = 0;
+            }
+            clear_slot(j, kk);
           }
-          clear_slot(j, kk);
+          touching[kk] |= static_cast<std::uint8_t>(near);
+          in[nb] = PairInput{kk, static_cast<std::int32_t>(i), pidx};
+          nb += near;
         }
-        touching[kk] |= static_cast<std::uint8_t>(near);
-        in[nb] = PairInput{kk, static_cast<std::int32_t>(i), pidx};
-        nb += near;
       }
+      if (stop < ke) {  // no room for the rest of owner i
+        resume = stop;
+        split = true;
+        break;
+      }
+      ++i;
+      resume = first[i];
+      if (nb >= kTargetPairs) break;
     }
-    const std::size_t block_end = i;
+    const std::size_t block_last = split ? i : i - 1;  // the block's owners: [block_begin, block_last]
 
-    // Pass 2: kinematics in lanes (the operations of the one-pair loop: same bits), then the law, either in lanes
-    // (Law::has_batch, one material pair in the batch) or one contact after the other.
+    // Pass 2: kinematics in lanes, with the operations of the one-pair loop in the same order (same bits; Eigen's
+    // 3-vector reductions are (x + y) + z, its cross product (a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0)), then
+    // the law, either in lanes (Law::has_batch) or one contact after the other. Scalar: the state is gathered by
+    // index.
     contact::ContactLanes c = lanes;
     c.n = nb;
     for (std::int32_t b = 0; b < nb; ++b) {
-      // the one-pair loop's operations (same bits); scalar, as the state is gathered by index
       const auto owner = static_cast<std::size_t>(in[b].owner);
       const std::int32_t kk = in[b].entry;
       const auto j = static_cast<std::size_t>(nj[kk]);
       const std::uint8_t code = img[kk];
       const ImageTransform& im = images[code];
       const Vec3 xj = code ? im.apply(x[j]) : x[j];
-      const Vec3 d = x[owner] - xj;
-      const double dist = std::sqrt(d.squaredNorm());
-      const Vec3 nrm = d * (1.0 / dist);
+      const double* xi = x[owner].data();
+      const double dx = xi[0] - xj[0], dy = xi[1] - xj[1], dz = xi[2] - xj[2];
+      const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double inv_dist = 1.0 / dist;
+      const double nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
       Vec3 vj = v[j], wj = w[j];
       if (code && im.rotated) {
         vj = im.rotation * vj;
         wj = im.rotation * wj;
       }
-      const Vec3 wi = w[owner];
+      const double* vi = v[owner].data();
+      const double* wi = w[owner].data();
       const double ri = rad[owner], rj = rad[j], mi = mass[owner], mj = mass[j];
-      const Vec3 rel_velocity = v[owner] - vj - (ri * wi + rj * wj).cross(nrm);
-      const Vec3 rel_angular = wi - wj;
-      c.nx[b] = nrm.x(), c.ny[b] = nrm.y(), c.nz[b] = nrm.z();
-      c.overlap[b] = ri + rj - dist;
-      c.vx[b] = rel_velocity.x(), c.vy[b] = rel_velocity.y(), c.vz[b] = rel_velocity.z();
-      c.overlap_rate[b] = -rel_velocity.dot(nrm);
-      c.wx[b] = rel_angular.x(), c.wy[b] = rel_angular.y(), c.wz[b] = rel_angular.z();
-      c.ri[b] = ri, c.rj[b] = rj;
-      c.r_eff[b] = ri * rj / (ri + rj);
-      c.m_eff[b] = mi * mj / (mi + mj);
+      // rel_velocity = v_i - v_j - (r_i w_i + r_j w_j) x n
+      const double ax = ri * wi[0] + rj * wj[0], ay = ri * wi[1] + rj * wj[1], az = ri * wi[2] + rj * wj[2];
+      const double rvx = vi[0] - vj[0] - (ay * nz - az * ny);
+      const double rvy = vi[1] - vj[1] - (az * nx - ax * nz);
+      const double rvz = vi[2] - vj[2] - (ax * ny - ay * nx);
+      ln[kLaneNx * S + b] = nx, ln[kLaneNy * S + b] = ny, ln[kLaneNz * S + b] = nz;
+      ln[kLaneOverlap * S + b] = ri + rj - dist;
+      ln[kLaneVx * S + b] = rvx, ln[kLaneVy * S + b] = rvy, ln[kLaneVz * S + b] = rvz;
+      ln[kLaneOverlapRate * S + b] = -(rvx * nx + rvy * ny + rvz * nz);
+      ln[kLaneWx * S + b] = wi[0] - wj[0], ln[kLaneWy * S + b] = wi[1] - wj[1], ln[kLaneWz * S + b] = wi[2] - wj[2];
+      ln[kLaneRi * S + b] = ri, ln[kLaneRj * S + b] = rj;
+      ln[kLaneREff * S + b] = ri * rj / (ri + rj);
+      ln[kLaneMEff * S + b] = mi * mj / (mi + mj);
       if constexpr (Law::has_batch) {
         const ContactHistory& h = hist[kk];
-        history_into_lanes(h, c, b);
-        if constexpr (Law::lanes_read_aged_adhesion) c.aged_adhesion[b] = h.aged_adhesion_N;
+        history_into_lanes<S>(h, ln, b);
+        if constexpr (Law::lanes_read_aged_adhesion) ln[kLaneAgedAdhesion * S + b] = h.aged_adhesion_N;
       }
     }
     // One contact through Law::compute on its history in place; the result into the lanes (and, for a batch in
@@ -234,7 +258,7 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
       c.tjx[b] = pf.torque_on_j_Nm.x(), c.tjy[b] = pf.torque_on_j_Nm.y(), c.tjz[b] = pf.torque_on_j_Nm.z();
       c.normal_force[b] = pf.normal_force_N;
       c.tangential_force[b] = pf.tangential_force_N;
-      if (history_to_lanes) history_into_lanes(h, c, b);
+      if (history_to_lanes) history_into_lanes<S>(h, ln, b);
     };
     bool in_lanes = false;
     if constexpr (Law::has_batch) {
@@ -267,59 +291,74 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
     if (!in_lanes)
       for (std::int32_t b = 0; b < nb; ++b) one_contact(b, false);
 
-    // Pass 3: the forces in the serial order (owner by owner, its entries ascending, then the owner's sum).
+    // Pass 3: the forces in the serial order (owner by owner, its entries ascending, then the owner's sum), in
+    // components with Eigen's operations (fi += f, f_j -= f, t_j += t: componentwise, same bits).
     std::int32_t b = 0;
-    for (std::size_t o = block_begin; o < block_end; ++o) {
-      const std::int32_t kb = first[o], ke = first[o + 1];
-      if (kb == ke) continue;
-      Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+    for (std::size_t o = block_begin; o <= block_last; ++o) {
+      if (first[o] == first[o + 1]) continue;
+      const std::int32_t ke = (split && o == block_last) ? resume : first[o + 1];
+      double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
+      if (o == block_begin && carrying) {
+        fi[0] = carry[0], fi[1] = carry[1], fi[2] = carry[2];
+        ti[0] = carry[3], ti[1] = carry[4], ti[2] = carry[5];
+      }
       for (; b < nb && in[b].entry < ke; ++b) {
         const std::int32_t kk = in[b].entry;
         const auto j = static_cast<std::size_t>(nj[kk]);
         const std::uint8_t code = img[kk];
-        const ImageTransform& im = images[code];
         if constexpr (Law::has_batch) {
           if (in_lanes) {
-            lanes_into_history(c, b, hist[kk]);
+            lanes_into_history<S>(ln, b, hist[kk]);
           }
         }
-        const Vec3 force(c.fx[b], c.fy[b], c.fz[b]);
-        const Vec3 torque_j(c.tjx[b], c.tjy[b], c.tjz[b]);
-        fi += force;
-        ti += Vec3(c.tix[b], c.tiy[b], c.tiz[b]);
+        const double fx = ln[kLaneFx * S + b], fy = ln[kLaneFy * S + b], fz = ln[kLaneFz * S + b];
+        const double tjx = ln[kLaneTjx * S + b], tjy = ln[kLaneTjy * S + b], tjz = ln[kLaneTjz * S + b];
+        fi[0] += fx, fi[1] += fy, fi[2] += fz;
+        ti[0] += ln[kLaneTix * S + b], ti[1] += ln[kLaneTiy * S + b], ti[2] += ln[kLaneTiz * S + b];
+        const bool rotated = code && images[code].rotated;
         if (kBuffered && mixed[j]) {
           const auto q = static_cast<std::size_t>(slot[kk]);
-          if (code && im.rotated) {
-            pf_j[q] = im.rotation.transpose() * force;
-            pt_j[q] = im.rotation.transpose() * torque_j;
+          if (rotated) {
+            const Mat3& rot = images[code].rotation;
+            pf_j[q] = rot.transpose() * Vec3(fx, fy, fz);
+            pt_j[q] = rot.transpose() * Vec3(tjx, tjy, tjz);
           } else {
-            pf_j[q] = force;
-            pt_j[q] = torque_j;
+            pf_j[q] = Vec3(fx, fy, fz);
+            pt_j[q] = Vec3(tjx, tjy, tjz);
           }
+        } else if (rotated) {
+          const Mat3& rot = images[code].rotation;
+          f[j] -= rot.transpose() * Vec3(fx, fy, fz);
+          tq[j] += rot.transpose() * Vec3(tjx, tjy, tjz);
         } else {
-          if (code && im.rotated) {
-            f[j] -= im.rotation.transpose() * force;
-            tq[j] += im.rotation.transpose() * torque_j;
-          } else {
-            f[j] -= force;
-            tq[j] += torque_j;
-          }
+          double* fj = f[j].data();
+          double* tj = tq[j].data();
+          fj[0] -= fx, fj[1] -= fy, fj[2] -= fz;
+          tj[0] += tjx, tj[1] += tjy, tj[2] += tjz;
         }
         if constexpr (kRecord) {
-          rec.force_on_i_N[kk] = force;
+          rec.force_on_i_N[kk] = Vec3(fx, fy, fz);
           rec.normal_force_N[kk] = c.normal_force[b];
           rec.tangential_force_N[kk] = c.tangential_force[b];
           rec.overlap_m[kk] = c.overlap[b];
         }
       }
+      if (split && o == block_last) {  // owner o goes on in the next batch: its sums so far with it
+        carry[0] = fi[0], carry[1] = fi[1], carry[2] = fi[2];
+        carry[3] = ti[0], carry[4] = ti[1], carry[5] = ti[2];
+        continue;
+      }
       if (kBuffered && mixed[o]) {
-        own_f[o] = fi;
-        own_t[o] = ti;
+        own_f[o] = Vec3(fi[0], fi[1], fi[2]);
+        own_t[o] = Vec3(ti[0], ti[1], ti[2]);
       } else {
-        f[o] += fi;
-        tq[o] += ti;
+        double* fo = f[o].data();
+        double* to = tq[o].data();
+        fo[0] += fi[0], fo[1] += fi[1], fo[2] += fi[2];
+        to[0] += ti[0], to[1] += ti[1], to[2] += ti[2];
       }
     }
+    carrying = split;
   }
 }
 

@@ -23,22 +23,22 @@ struct PairInput {
 };
 
 struct PairBatch {
-  std::size_t capacity = 0;
+  /// A batch closes at the first owner boundary at or after kTargetPairs touching pairs (about 40 kB of lanes:
+  /// L1/L2), and at kCapacity tested entries in any case: an owner with more entries than fit is split over two
+  /// batches, its force sum carried from one to the next (force_loop.hpp), so any size ratio fits.
+  static constexpr std::int32_t kTargetPairs = 128;
+  static constexpr std::int32_t kCapacity = 256;
+  /// The lane block's stride, a compile-time constant: the pair loop addresses every field at a fixed offset.
+  static constexpr std::size_t kStride = contact::LaneBuffers::stride_for(kCapacity);
+
   std::vector<PairInput> input;
   // pass 2: kinematics, law state and results of the batch in lanes
   contact::LaneBuffers lanes;
 
-  // The largest owner's entry count over the owners [owners_begin, owners_end) of list `list_generation`
-  // (PairList::generation): sizes the batch; found once per list and range, not every step.
-  std::uint64_t list_generation = ~std::uint64_t{0};
-  std::size_t owners_begin = 0, owners_end = 0;
-  std::int32_t max_entries = 0;
-
-  void reserve(std::size_t n) {
-    if (n <= capacity) return;
-    input.resize(n);
-    lanes.reserve(n);
-    capacity = n;
+  void reserve() {
+    if (lanes.capacity == static_cast<std::size_t>(kCapacity)) return;
+    input.resize(static_cast<std::size_t>(kCapacity));
+    lanes.reserve(static_cast<std::size_t>(kCapacity));
   }
 };
 

@@ -58,39 +58,51 @@ inline double lane_min(double a, double b) { return lane_select(b < a, b, a); }
   x = x * restore, y = y * restore, z = z * restore;
 }
 
-/// Owning storage behind a ContactLanes view.
+/// The lanes of one field in LaneBuffers' block: field f's lane b is block[f * stride + b]. The engine's pair loop
+/// addresses the block with these compile-time offsets (one base register, no pointer per field: with 43 field
+/// pointers GCC reloaded one from the stack for nearly every lane store; bench/README.md, "One lane block").
+enum LaneField : int {
+  kLaneNx, kLaneNy, kLaneNz, kLaneOverlap, kLaneOverlapRate, kLaneVx, kLaneVy, kLaneVz, kLaneWx, kLaneWy, kLaneWz,
+  kLaneRi, kLaneRj, kLaneREff, kLaneMEff,
+  kLaneNormalForce, kLaneNormalStiffness, kLaneContactRadius, kLaneAdhesiveOffset,
+  kLaneSpringX, kLaneSpringY, kLaneSpringZ, kLaneRollingX, kLaneRollingY, kLaneRollingZ, kLanePlasticOverlap,
+  kLanePreviousOverlap, kLaneAdhesiveStiffness, kLaneAgedAdhesion,
+  kLaneFx, kLaneFy, kLaneFz, kLaneTix, kLaneTiy, kLaneTiz, kLaneTjx, kLaneTjy, kLaneTjz, kLaneTangentialForce,
+  kLaneScalar, kLaneScratchA, kLaneScratchB, kLaneScratchC,
+  kLaneFieldCount
+};
+
+/// Owning storage behind a ContactLanes view: one block of kLaneFieldCount fields of `stride` lanes each.
 struct LaneBuffers {
-  std::vector<double> kin[15], normal[4], history[10], result[10], scratch[3];
-  std::vector<double> scalar_lane;
+  /// The stride for n lanes: whole cache lines plus one, so that lane b of the 43 fields does not fall into one
+  /// L1 set (a stride of a multiple of 4 KiB would put them all there).
+  static constexpr std::size_t stride_for(std::size_t n) { return (n + 7) / 8 * 8 + 8; }
+
+  std::vector<double> block;
   std::size_t capacity = 0;
+  std::size_t stride = 0;
 
   void reserve(std::size_t n) {
     if (n <= capacity) return;
-    for (auto& a : kin) a.resize(n);
-    for (auto& a : normal) a.resize(n);
-    for (auto& a : history) a.resize(n);
-    for (auto& a : result) a.resize(n);
-    for (auto& a : scratch) a.resize(n);
-    scalar_lane.resize(n);
+    stride = stride_for(n);
+    block.assign(stride * kLaneFieldCount, 0.0);
     capacity = n;
   }
+  double* field(LaneField f) { return block.data() + static_cast<std::size_t>(f) * stride; }
 
   ContactLanes view(std::int32_t n, double dt_s) {
     ContactLanes c;
     c.n = n;
     c.dt_s = dt_s;
-    double** k[] = {&c.nx, &c.ny, &c.nz, &c.overlap, &c.overlap_rate, &c.vx, &c.vy, &c.vz,
-                    &c.wx, &c.wy, &c.wz, &c.ri, &c.rj, &c.r_eff, &c.m_eff};
-    for (int q = 0; q < 15; ++q) *k[q] = kin[q].data();
-    double** nr[] = {&c.normal_force, &c.normal_stiffness, &c.contact_radius, &c.adhesive_offset};
-    for (int q = 0; q < 4; ++q) *nr[q] = normal[q].data();
-    double** h[] = {&c.spring_x, &c.spring_y, &c.spring_z, &c.rolling_x, &c.rolling_y, &c.rolling_z,
-                    &c.plastic_overlap, &c.previous_overlap, &c.adhesive_stiffness, &c.aged_adhesion};
-    for (int q = 0; q < 10; ++q) *h[q] = history[q].data();
-    double** r[] = {&c.fx, &c.fy, &c.fz, &c.tix, &c.tiy, &c.tiz, &c.tjx, &c.tjy, &c.tjz, &c.tangential_force};
-    for (int q = 0; q < 10; ++q) *r[q] = result[q].data();
-    c.scalar_lane = scalar_lane.data();
-    c.scratch_a = scratch[0].data(), c.scratch_b = scratch[1].data(), c.scratch_c = scratch[2].data();
+    double** all[kLaneFieldCount] = {
+        &c.nx, &c.ny, &c.nz, &c.overlap, &c.overlap_rate, &c.vx, &c.vy, &c.vz, &c.wx, &c.wy, &c.wz,
+        &c.ri, &c.rj, &c.r_eff, &c.m_eff,
+        &c.normal_force, &c.normal_stiffness, &c.contact_radius, &c.adhesive_offset,
+        &c.spring_x, &c.spring_y, &c.spring_z, &c.rolling_x, &c.rolling_y, &c.rolling_z, &c.plastic_overlap,
+        &c.previous_overlap, &c.adhesive_stiffness, &c.aged_adhesion,
+        &c.fx, &c.fy, &c.fz, &c.tix, &c.tiy, &c.tiz, &c.tjx, &c.tjy, &c.tjz, &c.tangential_force,
+        &c.scalar_lane, &c.scratch_a, &c.scratch_b, &c.scratch_c};
+    for (int q = 0; q < kLaneFieldCount; ++q) *all[q] = field(static_cast<LaneField>(q));
     return c;
   }
 };
