@@ -135,6 +135,9 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
   };
 
   const double dt = s.settings.dt_s;
+  // Software prefetch distances (entries in pass 1, touching pairs in passes 2 and 3); no effect on the results.
+  constexpr std::int32_t kPrefetchEntries = 16, kPrefetchPairs = 8;
+  const std::int32_t last_entry = std::max<std::int32_t>(0, static_cast<std::int32_t>(L.size()) - 1);
   std::size_t i = i0;
   // Where owner i's entries resume: first[i], or inside its entries when it was split over two batches; then
   // its force and torque sums so far are carried (the same additions in the same order as in one batch).
@@ -155,6 +158,8 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
         const double ri = rad[i];
         const std::int32_t mat_row = mat[i] * M;
         for (std::int32_t kk = resume; kk < stop; ++kk) {
+          // j is random in the particle arrays, which the history stream keeps evicting from L2: ask early
+          __builtin_prefetch(&x[static_cast<std::size_t>(nj[std::min(kk + kPrefetchEntries, last_entry)])]);
           const auto j = static_cast<std::size_t>(nj[kk]);
           const std::uint8_t code = img[kk];
           const ImageTransform& im = images[code];
@@ -167,10 +172,14 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
           // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every
           // entry is written into slot nb, and nb only advances for a touching one. r2 == 0 (coincident centres:
           // no defined normal; cannot arise from a valid state) is skipped, as at separation but keeping the
-          // history.
-          const bool near = r2 < cut * cut && r2 > 0.0;
-          if (!near && (touching[kk] || !(r2 > 0.0))) {  // rare: a contact ends (or coincident centres)
-            if (r2 > 0.0) {
+          // history. The tests are combined with & and |, not && and ||: GCC compiled the short-circuit form into
+          // jumps on `near` and on the old touching flag, both 50/50 (17 % of the loop's samples sat on them).
+          const std::uint32_t apart = r2 > 0.0;
+          const std::uint32_t near = static_cast<std::uint32_t>(r2 < cut * cut) & apart;
+          std::uint32_t ends = (near ^ 1u) & (static_cast<std::uint32_t>(touching[kk] != 0) | (apart ^ 1u));
+          asm("" : "+r"(ends));  // keeps `ends` one value: GCC otherwise splits the test again, with a jump on `near`
+          if (__builtin_expect(ends != 0, 0)) {  // rare: a contact ends (or coincident centres)
+            if (apart) {
               hist[kk] = ContactHistory{};
               touching[kk] = 0;
             }
@@ -199,6 +208,11 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
     contact::ContactLanes c = lanes;
     c.n = nb;
     for (std::int32_t b = 0; b < nb; ++b) {
+      if (b + kPrefetchPairs < nb) {
+        const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
+        __builtin_prefetch(&v[jp]);
+        __builtin_prefetch(&w[jp]);
+      }
       const auto owner = static_cast<std::size_t>(in[b].owner);
       const std::int32_t kk = in[b].entry;
       const auto j = static_cast<std::size_t>(nj[kk]);
@@ -303,6 +317,11 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
         ti[0] = carry[3], ti[1] = carry[4], ti[2] = carry[5];
       }
       for (; b < nb && in[b].entry < ke; ++b) {
+        if (b + kPrefetchPairs < nb) {
+          const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
+          __builtin_prefetch(&f[jp], 1);
+          __builtin_prefetch(&tq[jp], 1);
+        }
         const std::int32_t kk = in[b].entry;
         const auto j = static_cast<std::size_t>(nj[kk]);
         const std::uint8_t code = img[kk];
