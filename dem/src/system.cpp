@@ -559,6 +559,9 @@ void System::rebuild_neighbours() {
     out_j.reserve(pairs.j.size() / nt + 64);
     out_image.reserve(pairs.j.size() / nt + 64);
   }
+  // Candidates are appended branch-free (every one written, the count advanced only for a kept one): the two
+  // tests are data-dependent jumps otherwise, and the list build was 7 % of the shear bench (bench/README.md).
+  std::size_t count = out_j.size();
   for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = p.position_m[i];
     const double ri = p.radius_m[i];
@@ -575,20 +578,31 @@ void System::rebuild_neighbours() {
           const int x = cx + dx;
           if (x < 0 || x >= g.n[0]) continue;
           const int cc = (z * g.n[1] + y) * g.n[0] + x;
-          for (std::int32_t s = cell_start[static_cast<std::size_t>(cc)]; s < cell_start[static_cast<std::size_t>(cc) + 1]; ++s) {
+          const std::int32_t s0 = cell_start[static_cast<std::size_t>(cc)], s1 = cell_start[static_cast<std::size_t>(cc) + 1];
+          if (out_j.size() < count + static_cast<std::size_t>(s1 - s0)) {
+            out_j.resize(2 * (count + static_cast<std::size_t>(s1 - s0)) + 64);
+            out_image.resize(out_j.size());
+          }
+          std::int32_t* oj = out_j.data();
+          std::uint8_t* oi = out_image.data();
+          for (std::int32_t s = s0; s < s1; ++s) {
             const auto e = static_cast<std::size_t>(sorted[static_cast<std::size_t>(s)]);
             const auto j = static_cast<std::size_t>(eowner[e]);
-            if (p.id[j] <= idi) continue;
             const double cut = ri + p.radius_m[j] + max_interaction_range_m + settings.skin_m;
-            if ((xi - epos[e]).squaredNorm() >= cut * cut) continue;
-            out_j.push_back(static_cast<std::int32_t>(j));
-            out_image.push_back(ecode[e]);
+            std::uint32_t keep = static_cast<std::uint32_t>(p.id[j] > idi) &
+                                 static_cast<std::uint32_t>(!((xi - epos[e]).squaredNorm() >= cut * cut));
+            asm("" : "+r"(keep));  // one value, not two jumps (as in the force loop's separation test)
+            oj[count] = static_cast<std::int32_t>(j);
+            oi[count] = ecode[e];
+            count += keep;
           }
         }
       }
     }
-    np.first[i + 1] = static_cast<std::int32_t>(out_j.size());  // relative to the range (thread 0: absolute)
+    np.first[i + 1] = static_cast<std::int32_t>(count);  // relative to the range (thread 0: absolute)
   }
+  out_j.resize(count);
+  out_image.resize(count);
   }  // omp parallel
   for (std::size_t t = 1; t < static_cast<std::size_t>(T); ++t) {
     if (part_begin[t] >= n || t - 1 >= part_j.size()) break;
