@@ -560,7 +560,8 @@ void System::rebuild_neighbours() {
     out_image.reserve(pairs.j.size() / nt + 64);
   }
   // Candidates are appended branch-free (every one written, the count advanced only for a kept one): the two
-  // tests are data-dependent jumps otherwise, and the list build was 7 % of the shear bench (bench/README.md).
+  // tests are data-dependent jumps otherwise, and this loop took most of the rebuild time, which was 7 % of the
+  // shear bench (bench/README.md, "Branches, prefetch and one lane block").
   std::size_t count = out_j.size();
   for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = p.position_m[i];

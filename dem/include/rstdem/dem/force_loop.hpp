@@ -140,9 +140,10 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
   const std::int32_t last_entry = std::max<std::int32_t>(0, static_cast<std::int32_t>(L.size()) - 1);
   std::size_t i = i0;
   // Where owner i's entries resume: first[i], or inside its entries when it was split over two batches; then
-  // its force and torque sums so far are carried (the same additions in the same order as in one batch).
+  // its force and torque sums so far (fi, ti, pass 3) go on into the next batch (the same additions in the same
+  // order as in one batch).
   std::int32_t resume = i0 < i1 ? first[i0] : 0;
-  double carry[6] = {0, 0, 0, 0, 0, 0};
+  double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
   bool carrying = false;
   while (i < i1) {
     // Pass 1: neighbour test; touching entries into the batch, separated ones lose their history.
@@ -311,11 +312,7 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
     for (std::size_t o = block_begin; o <= block_last; ++o) {
       if (first[o] == first[o + 1]) continue;
       const std::int32_t ke = (split && o == block_last) ? resume : first[o + 1];
-      double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
-      if (o == block_begin && carrying) {
-        fi[0] = carry[0], fi[1] = carry[1], fi[2] = carry[2];
-        ti[0] = carry[3], ti[1] = carry[4], ti[2] = carry[5];
-      }
+      if (!(o == block_begin && carrying)) fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
       for (; b < nb && in[b].entry < ke; ++b) {
         if (b + kPrefetchPairs < nb) {
           const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
@@ -362,11 +359,7 @@ template <class Law, bool kRecord, bool kBuffered, bool kAvx2>
           rec.overlap_m[kk] = c.overlap[b];
         }
       }
-      if (split && o == block_last) {  // owner o goes on in the next batch: its sums so far with it
-        carry[0] = fi[0], carry[1] = fi[1], carry[2] = fi[2];
-        carry[3] = ti[0], carry[4] = ti[1], carry[5] = ti[2];
-        continue;
-      }
+      if (split && o == block_last) continue;  // owner o goes on in the next batch, and so do fi, ti
       if (kBuffered && mixed[o]) {
         own_f[o] = Vec3(fi[0], fi[1], fi[2]);
         own_t[o] = Vec3(ti[0], ti[1], ti[2]);
