@@ -49,6 +49,23 @@ LawTables<Law> tables() {
   return powder_and_equipment_tables<Law>(m, test::wall_like(m, 0.3, 0.3), ContactOptions{});
 }
 
+// For an EEPA + type C law: the large sphere's pairs (material-table index 1 * 2 + 0) and the small-small ones
+// (index 0) of two powders with plasticity, adhesion and rolling resistance (equipment pairs have none), so that
+// every history field the lanes carry moves, and the batches still mix two parameter sets.
+template <class Law>
+LawTables<Law> powder_tables() {
+  Material m = test::soft_material(0.3, 0.5);
+  m.plasticity_ratio = 0.5;
+  m.surface_energy_J_m2 = 0.5;
+  m.rolling_friction = 0.3;
+  m.rolling_damping_ratio = 0.3;
+  Material m2 = m;
+  m2.static_friction = 0.4;
+  LawTables<Law> t = powder_and_equipment_tables<Law>(m, test::wall_like(m, 0.3, 0.3), ContactOptions{});
+  t.particle_pair[2] = contact::make_particle_params<Law>(m2, ContactOptions{});
+  return t;
+}
+
 // The plain loop: the one-pair kinematics (the operations of force_loop.hpp's pass 2, in Eigen), Law::compute on
 // `hist`, forces added to f/tq in list order. No images (no periodicity here), no walls.
 template <class Law>
@@ -96,12 +113,12 @@ void plain_pair_loop(const System& s, const LawTables<Law>& t, std::vector<Conta
 bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(a.data(), b.data(), sizeof(double) * 3) == 0; }
 bool same_bits(const ContactHistory& a, const ContactHistory& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
+// final_history: the history after the third evaluation.
 template <class Law>
-void expect_plain_loop_bits(int threads) {
+void expect_plain_loop_bits(int threads, const LawTables<Law>& t, std::vector<ContactHistory>* final_history = nullptr) {
   System s;
   build(s);
   s.threads = threads;
-  const LawTables<Law> t = tables<Law>();
   s.rebuild_neighbours();
   const std::size_t big = static_cast<std::size_t>(s.index_of(0));
   const std::int32_t big_entries = s.pairs.first[big + 1] - s.pairs.first[big];
@@ -124,18 +141,34 @@ void expect_plain_loop_bits(int threads) {
       ASSERT_TRUE(same_bits(s.pairs.history[kk], hist[kk])) << "history, entry " << kk << ", round " << round;
   }
   EXPECT_GT(s.particles.force_N[big].norm(), 0.0);
+  if (final_history) *final_history = s.pairs.history;
 }
 
 using Hertz = contact::HertzMindlin;
 using HertzOneByOne = contact::ContactLaw<test::OneContactOnly<contact::normal::Hertz>, contact::tangential::Mindlin,
                                           contact::rolling::None>;
 
-TEST(EnginePairLoop, AnOwnerSplitOverBatchesGivesTheBitsOfThePlainLoopInLanes) { expect_plain_loop_bits<Hertz>(1); }
+TEST(EnginePairLoop, AnOwnerSplitOverBatchesGivesTheBitsOfThePlainLoopInLanes) { expect_plain_loop_bits<Hertz>(1, tables<Hertz>()); }
 TEST(EnginePairLoop, AnOwnerSplitOverBatchesGivesTheBitsOfThePlainLoopOneByOne) {
-  expect_plain_loop_bits<HertzOneByOne>(1);
+  expect_plain_loop_bits<HertzOneByOne>(1, tables<HertzOneByOne>());
 }
 TEST(EnginePairLoop, AnOwnerSplitOverBatchesGivesTheBitsOfThePlainLoopWithTwoThreads) {
-  expect_plain_loop_bits<Hertz>(2);
+  expect_plain_loop_bits<Hertz>(2, tables<Hertz>());
+}
+// EEPA + type C in lanes: the plastic, adhesive and rolling history fields (Law::lane_history) go through the lanes.
+TEST(EnginePairLoop, EepaTypeCGivesTheBitsOfThePlainLoopInLanes) {
+  std::vector<ContactHistory> history;
+  using Eepa = contact::EepaMindlinTypeC;
+  expect_plain_loop_bits<Eepa>(1, powder_tables<Eepa>(), &history);
+  int plastic = 0, rolling = 0, spring = 0;
+  for (const ContactHistory& h : history) {
+    plastic += h.plastic_overlap_m > 0.0 && h.adhesive_stiffness != 0.0 && h.previous_overlap_m > 0.0;
+    rolling += h.rolling_torque_Nm[0] != 0.0;
+    spring += h.tangential_spring_m[0] != 0.0;
+  }
+  EXPECT_GT(plastic, 200);  // the case moves every field the lanes carry
+  EXPECT_GT(rolling, 200);
+  EXPECT_GT(spring, 200);
 }
 
 }  // namespace

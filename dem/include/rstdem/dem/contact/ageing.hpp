@@ -64,6 +64,11 @@ struct WithAgeing {
   /// with compute()'s operations (same bits per lane). Every shear-cell replay runs through this wrapper
   /// (scenarios/shear_cell.cpp), aged or not, so without it no replay would use the lanes.
   static constexpr bool reads_aged_adhesion = true;
+  // the inner model's history lanes (the aged pull-off is the read-only aged_adhesion lane); none without a batch form
+  static constexpr unsigned lane_history = [] {
+    if constexpr (requires { Inner::lane_history; }) return Inner::lane_history;
+    else return 0u;
+  }();
   static void compute_batch(const Params& p, const ContactLanes& lanes)
     requires requires { Inner::compute_batch(p, lanes); }
   {

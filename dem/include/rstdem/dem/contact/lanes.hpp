@@ -8,7 +8,8 @@
 // (no FMA contraction, -ffp-contract=off; square root and division are correctly rounded in SIMD as in scalar
 // code). tests/dem/contact_lanes_test.cpp checks that equality for every batch form. A law whose three sub-models
 // all have a batch form (ContactLaw::has_batch) runs through it; any other law (liquid bridges) calls the
-// one-contact form per pair, which is always correct. A batch form may only use the history fields below.
+// one-contact form per pair, which is always correct. A batch form may only use the history fields below, and
+// declares which of them it reads and writes (`lane_history`, LaneHistory): the engine gathers only those.
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -37,6 +38,16 @@ struct ContactLanes {
   // if-conversion needs)
   double* scalar_lane;
   double *scratch_a, *scratch_b, *scratch_c;
+};
+
+/// The history fields a sub-model's batch form reads and writes in the lanes (its `static constexpr unsigned
+/// lane_history`); the engine gathers and stores back only those of a law's three sub-models (a Hertz-Mindlin
+/// contact moves 3 of the 9 fields). The read-only aged_adhesion lane goes by ContactLaw::lanes_read_aged_adhesion.
+enum LaneHistory : unsigned {
+  kLaneHistoryNone = 0,
+  kLaneHistorySpring = 1u << 0,   ///< spring_x, spring_y, spring_z
+  kLaneHistoryRolling = 1u << 1,  ///< rolling_x, rolling_y, rolling_z
+  kLaneHistoryPlastic = 1u << 2,  ///< plastic_overlap, previous_overlap, adhesive_stiffness (EEPA)
 };
 
 /// `condition ? a : b` for a lane loop: both arms are computed (as values) in every lane; the vectoriser turns it
@@ -70,12 +81,15 @@ enum LaneField : int {
   kLanePreviousOverlap, kLaneAdhesiveStiffness, kLaneAgedAdhesion,
   kLaneFx, kLaneFy, kLaneFz, kLaneTix, kLaneTiy, kLaneTiz, kLaneTjx, kLaneTjy, kLaneTjz, kLaneTangentialForce,
   kLaneScalar, kLaneScratchA, kLaneScratchB, kLaneScratchC,
+  kLaneViewCount,  ///< the fields above are ContactLanes' (the laws'); those below only the engine's pair loop uses
+  // the inputs of the kinematics in lanes (force_loop.hpp, pass 2): R_i w_i + R_j w_j, m_i, m_j
+  kLaneSpinSumX = kLaneViewCount, kLaneSpinSumY, kLaneSpinSumZ, kLaneMassI, kLaneMassJ,
   kLaneFieldCount
 };
 
 /// Owning storage behind a ContactLanes view: one block of kLaneFieldCount fields of `stride` lanes each.
 struct LaneBuffers {
-  /// The stride for n lanes: whole cache lines plus one, so that lane b of the 43 fields does not fall into one
+  /// The stride for n lanes: whole cache lines plus one, so that lane b of all fields does not fall into one
   /// L1 set (a stride of a multiple of 4 KiB would put them all there).
   static constexpr std::size_t stride_for(std::size_t n) { return (n + 7) / 8 * 8 + 8; }
 
@@ -95,7 +109,7 @@ struct LaneBuffers {
     ContactLanes c;
     c.n = n;
     c.dt_s = dt_s;
-    double** all[kLaneFieldCount] = {
+    double** all[kLaneViewCount] = {
         &c.nx, &c.ny, &c.nz, &c.overlap, &c.overlap_rate, &c.vx, &c.vy, &c.vz, &c.wx, &c.wy, &c.wz,
         &c.ri, &c.rj, &c.r_eff, &c.m_eff,
         &c.normal_force, &c.normal_stiffness, &c.contact_radius, &c.adhesive_offset,
@@ -103,7 +117,7 @@ struct LaneBuffers {
         &c.previous_overlap, &c.adhesive_stiffness, &c.aged_adhesion,
         &c.fx, &c.fy, &c.fz, &c.tix, &c.tiy, &c.tiz, &c.tjx, &c.tjy, &c.tjz, &c.tangential_force,
         &c.scalar_lane, &c.scratch_a, &c.scratch_b, &c.scratch_c};
-    for (int q = 0; q < kLaneFieldCount; ++q) *all[q] = field(static_cast<LaneField>(q));
+    for (int q = 0; q < kLaneViewCount; ++q) *all[q] = field(static_cast<LaneField>(q));
     return c;
   }
 };

@@ -58,6 +58,17 @@ struct ContactLaw {
     Rolling::apply_batch(p.rolling, c);
   };
 
+  static_assert(!has_batch || requires {
+    Normal::lane_history;
+    Tangential::lane_history;
+    Rolling::lane_history;
+  }, "a sub-model with a batch form declares the history lanes it uses (lane_history, lanes.hpp)");
+  /// The history fields the batch forms read and write (LaneHistory): the engine gathers and stores back these.
+  static constexpr unsigned lane_history = [] {
+    if constexpr (has_batch) return Normal::lane_history | Tangential::lane_history | Rolling::lane_history;
+    else return 0u;
+  }();
+
   /// The normal model's batch form reads the aged pull-off (contact/ageing.hpp): the engine gathers that lane too.
   static constexpr bool lanes_read_aged_adhesion = requires { Normal::reads_aged_adhesion; };
 

@@ -150,6 +150,7 @@ struct Eepa {
   /// compute() for c.n contacts in SIMD lanes (lanes.hpp). The lanes take the common path (n = 1.5, no Luding
   /// offset, above the unloading line's zero: no cbrt, no pow) with compute()'s operations; the other lanes (the
   /// adhesive branch, reloading, n != 1.5) are marked and then computed one by one by compute() itself.
+  static constexpr unsigned lane_history = kLaneHistoryPlastic;
   static void compute_batch(const Params& p, const ContactLanes& lanes) {
     const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
     const bool lanes_possible = p.hertzian && !p.reports_adhesive_offset;

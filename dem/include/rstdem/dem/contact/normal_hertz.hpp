@@ -31,7 +31,8 @@ struct Hertz {
     return {elastic + damping, stiffness, contact_radius, 0.0};
   }
 
-  /// compute() for c.n contacts in SIMD lanes (lanes.hpp: same operations, same bits).
+  /// compute() for c.n contacts in SIMD lanes (lanes.hpp: same operations, same bits); no history.
+  static constexpr unsigned lane_history = kLaneHistoryNone;
   static void compute_batch(const Params& p, const ContactLanes& lanes) {
     const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
     const double modulus2 = 2.0 * p.eff_youngs_modulus_Pa;

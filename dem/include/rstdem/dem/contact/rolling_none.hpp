@@ -10,6 +10,7 @@ struct None {
   static Params make_params(const PairMaterial&) { return {}; }
   static void apply(const Params&, const PairKinematics&, const NormalResponse&, ContactHistory&, PairForce&) {}
   static void apply_batch(const Params&, const ContactLanes&) {}
+  static constexpr unsigned lane_history = kLaneHistoryNone;
 };
 
 }  // namespace rstdem::dem::contact::rolling

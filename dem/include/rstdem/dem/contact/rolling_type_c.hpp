@@ -61,6 +61,7 @@ struct TypeC {
 
   /// apply() for c.n contacts in SIMD lanes (lanes.hpp: same operations, same bits). I_r is evaluated in every
   /// lane (a select, not a branch) and used only where the spring is below its limit.
+  static constexpr unsigned lane_history = kLaneHistoryRolling;
   static void apply_batch(const Params& p, const ContactLanes& lanes) {
     const ContactLanes c = lanes;  // a local copy: its pointers stay in registers (the stores cannot alias them)
     const double stiffness_factor = 2.25 * p.rolling_friction * p.rolling_friction;

@@ -68,6 +68,7 @@ struct Mindlin {
 
   /// apply() for c.n contacts in SIMD lanes (lanes.hpp): the same operations in the same order as apply() with
   /// Eigen's 3-vector reductions ((x + y) + z); the sliding branch becomes a per-lane select.
+  static constexpr unsigned lane_history = kLaneHistorySpring;
   static void apply_batch(const Params& p, const ContactLanes& lanes) {
     // Luding's reference reads the offset; a load under a select is not if-converted, so two loop instances.
     // (The same for the recording steps' |F_t|: an invariant flag in the loop stops the vectoriser.)
