@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <vector>
 
@@ -145,9 +146,26 @@ struct PassIsa<true> {
   }
 }
 
+// Pass 1, the rare case: a contact ends (its history is reset; a threaded loop also clears the pair's slot), or the
+// centres coincide (apart = false: no defined normal, skipped as at separation but keeping the history; cannot arise
+// from a valid state). Out of line, so that the test loop keeps its registers for the common case.
+template <bool kBuffered>
+[[gnu::noinline, gnu::cold]] inline void end_contact(System& s, ContactHistory* hist, std::int32_t kk, bool apart) {
+  if (apart) hist[kk] = ContactHistory{};
+  if constexpr (kBuffered) {
+    ForceScratch& fs = s.force_scratch;
+    const auto k = static_cast<std::size_t>(kk);
+    if (fs.mixed[static_cast<std::size_t>(s.pairs.j[k])]) {
+      fs.pair_force_N[static_cast<std::size_t>(s.pairs.in_slot[k])] = Vec3::Zero();
+      fs.pair_torque_Nm[static_cast<std::size_t>(s.pairs.in_slot[k])] = Vec3::Zero();
+    }
+  }
+}
+
 // Pass 1: the neighbour test of the owners from cur on; touching entries into the batch, separated ones lose their
 // history. The batch closes at the first owner boundary at or after kTargetPairs touching pairs, or at kCapacity
-// tested entries (the rest of that owner goes into the next batch).
+// tested entries (the rest of that owner goes into the next batch). For a law that acts only while touching
+// (Law::touching_only) the material-table index is looked up in pass 2, for the touching pairs only.
 template <class Law, bool kBuffered>
 [[gnu::always_inline]] inline OwnerBlock test_entries(System& s, const LawTables<Law>& t, PairBatch& B,
                                                       PairCursor& cur, std::size_t i1) {
@@ -162,7 +180,6 @@ template <class Law, bool kBuffered>
   std::uint8_t* __restrict touching = L.touching.data();
   ContactHistory* __restrict hist = L.history.data();
   const ImageTransform* images = s.images().data();
-  ForceScratch& fs = s.force_scratch;
   const int M = t.n_materials;
   const typename Law::Params* pp = t.particle_pair.data();
   constexpr std::int32_t kTargetPairs = PairBatch::kTargetPairs, kCapacity = PairBatch::kCapacity;
@@ -194,30 +211,23 @@ template <class Law, bool kBuffered>
         const double dx = xi0 - xj0, dy = xi1 - xj1, dz = xi2 - xj2;
         const double r2 = (dx * dx + dy * dy) + dz * dz;  // Eigen's squaredNorm order
         const double rj = rad[j];
-        const std::int32_t pidx = mat_row + mat[j];
-        const double cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
+        std::int32_t pidx = 0;
+        double cut = ri + rj;
+        if constexpr (!Law::touching_only) {
+          pidx = mat_row + mat[j];
+          cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
+        }
         // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every
-        // entry is written into slot nb, and nb only advances for a touching one. r2 == 0 (coincident centres:
-        // no defined normal; cannot arise from a valid state) is skipped, as at separation but keeping the
-        // history. The tests are combined with & and |, not && and ||: GCC compiled the short-circuit form into
-        // jumps on `near` and on the old touching flag, both 50/50 (17 % of the loop's samples sat on them).
+        // entry is written into slot nb, and nb only advances for a touching one. The tests are combined with &
+        // and |, not && and ||: GCC compiled the short-circuit form into jumps on `near` and on the old touching
+        // flag, both 50/50 (17 % of the loop's samples sat on them).
+        const std::uint32_t was = touching[kk];
         const std::uint32_t apart = r2 > 0.0;
         const std::uint32_t near = static_cast<std::uint32_t>(r2 < cut * cut) & apart;
-        std::uint32_t ends = (near ^ 1u) & (static_cast<std::uint32_t>(touching[kk] != 0) | (apart ^ 1u));
+        std::uint32_t ends = (was & (near ^ 1u)) | (apart ^ 1u);
         asm("" : "+r"(ends));  // keeps `ends` one value: GCC otherwise splits the test again, with a jump on `near`
-        if (__builtin_expect(ends != 0, 0)) {  // rare: a contact ends (or coincident centres)
-          if (apart) {
-            hist[kk] = ContactHistory{};
-            touching[kk] = 0;
-          }
-          if constexpr (kBuffered) {
-            if (fs.mixed[j]) {
-              fs.pair_force_N[static_cast<std::size_t>(L.in_slot[static_cast<std::size_t>(kk)])] = Vec3::Zero();
-              fs.pair_torque_Nm[static_cast<std::size_t>(L.in_slot[static_cast<std::size_t>(kk)])] = Vec3::Zero();
-            }
-          }
-        }
-        touching[kk] |= static_cast<std::uint8_t>(near);
+        if (__builtin_expect(ends != 0, 0)) end_contact<kBuffered>(s, hist, kk, apart != 0);
+        touching[kk] = static_cast<std::uint8_t>(near | (was & (apart ^ 1u)));  // coincident: unchanged
         *out = PairInput{kk, owner, pidx};
         out += near;
       };
@@ -268,11 +278,21 @@ template <class Law, bool kRecord, bool kAvx2>
   ContactHistory* __restrict hist = L.history.data();
   const ImageTransform* images = s.images().data();
   const typename Law::Params* pp = t.particle_pair.data();
-  const PairInput* __restrict in = B.input.data();
+  const std::int32_t* __restrict mat = P.material.data();
+  const int M = t.n_materials;
+  PairInput* __restrict in = B.input.data();
   constexpr std::size_t S = PairBatch::kStride;
   double* __restrict ln = B.lanes.block.data();  // field f, lane b: ln[f * S + b] (lanes.hpp, LaneField)
   const double dt = s.settings.dt_s;
   constexpr std::int32_t kPrefetchPairs = 8;  // software prefetch distance in pairs (no effect on the results)
+  // The last byte of the history fields the lanes read (ContactHistory's layout): a record starts at 0 or 32 in its
+  // cache line, so fields beyond byte 31 may lie on the next one.
+  constexpr std::size_t kHistoryLastByte =
+      Law::lanes_read_aged_adhesion ? offsetof(ContactHistory, aged_adhesion_N) + 7
+      : (Law::lane_history & contact::kLaneHistoryPlastic) ? offsetof(ContactHistory, adhesive_stiffness) + 7
+      : (Law::lane_history & contact::kLaneHistoryRolling) ? offsetof(ContactHistory, rolling_torque_Nm) + 23
+                                                            : offsetof(ContactHistory, tangential_spring_m) + 23;
+  static_assert(sizeof(ContactHistory) % 32 == 0, "records start at 0 or 32 in a cache line");
 
   // Gather: x_i - x_j into the normal's lanes, v_i - v_j into the velocity's, w_i - w_j, R_i w_i + R_j w_j, the
   // radii and masses.
@@ -281,10 +301,18 @@ template <class Law, bool kRecord, bool kAvx2>
       const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
       __builtin_prefetch(&v[jp]);
       __builtin_prefetch(&w[jp]);
+      // The history record too: the touching entries are a sparse stream through it that the hardware prefetcher
+      // does not follow (a third of this loop's samples waited on hist[kk] without it).
+      if constexpr (Law::has_batch && Law::lane_history != contact::kLaneHistoryNone) {
+        const char* rec = reinterpret_cast<const char*>(&hist[in[b + kPrefetchPairs].entry]);
+        __builtin_prefetch(rec);
+        if constexpr (kHistoryLastByte >= 32) __builtin_prefetch(rec + kHistoryLastByte);  // may be the next line
+      }
     }
     const auto owner = static_cast<std::size_t>(in[b].owner);
     const std::int32_t kk = in[b].entry;
     const auto j = static_cast<std::size_t>(nj[kk]);
+    if constexpr (Law::touching_only) in[b].params = mat[owner] * M + mat[j];  // pass 1 left it to here
     const std::uint8_t code = img[kk];
     double xj0, xj1, xj2;
     image_position(images, code, x[j], xj0, xj1, xj2);

@@ -83,6 +83,10 @@ struct WithAgeing {
     }
   }
   static double interaction_range_m(const Params& p, double ri, double rj) { return Inner::interaction_range_m(p, ri, rj); }
+  static constexpr bool touching_only = [] {
+    if constexpr (requires { Inner::touching_only; }) return bool(Inner::touching_only);
+    else return false;
+  }();
 };
 
 }  // namespace normal
