@@ -69,6 +69,30 @@ PairKinematics spheres(double ri, double rj, double overlap) {
 using HertzBridge = ContactLaw<normal::WithLiquidBridge<normal::Hertz>, tangential::Mindlin, rolling::None>;
 using EepaBridge = ContactLaw<normal::WithLiquidBridge<normal::Eepa>, tangential::Mindlin, rolling::TypeC>;
 
+// The engine's neighbour test drops the range (r < R_i + R_j) for a law that declares touching_only: a law with
+// a range beyond touching must not declare it, and one that declares it must have no range.
+template <class Law>
+void expect_touching_only_matches_range(const Material& m, bool expected) {
+  EXPECT_EQ(Law::touching_only, expected);
+  const auto p = Law::make_params(particle_pair(m, {}));
+  const double range = Law::interaction_range_m(p, 1e-3, 0.4e-3);
+  if (Law::touching_only) EXPECT_EQ(range, 0.0);
+  else EXPECT_GT(range, 0.0);
+}
+
+TEST(LiquidBridge, OnlyLawsWithoutRangeAreTouchingOnly) {
+  const Material wet = wet_material();
+  expect_touching_only_matches_range<HertzMindlin>(wet, true);
+  expect_touching_only_matches_range<EepaMindlinTypeC>(wet, true);
+  expect_touching_only_matches_range<ContactLaw<normal::WithAgeing<normal::Eepa>, tangential::Mindlin, rolling::TypeC>>(
+      wet, true);
+  expect_touching_only_matches_range<HertzBridge>(wet, false);
+  expect_touching_only_matches_range<EepaBridge>(wet, false);
+  expect_touching_only_matches_range<
+      ContactLaw<normal::WithAgeing<normal::WithLiquidBridge<normal::Hertz>>, tangential::Mindlin, rolling::None>>(wet,
+                                                                                                                false);
+}
+
 TEST(LiquidBridge, ForceInContactIsTwoPiRGammaCosThetaForEqualAndUnequalSpheres) {
   const Material m = wet_material();
   const auto pb = HertzBridge::make_params(particle_pair(m, {}));
