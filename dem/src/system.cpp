@@ -167,12 +167,14 @@ int image_code_search(const Periodicity& P, int t, int sx, int sy, int sz) {
 }
 }  // namespace
 
-// Counting sort of the pair indices by j: ascending k within each j, so ascending owner index i.
+// Counting sort of the pair indices by j: ascending k within each j, so ascending owner index i; and each entry's
+// owner.
 void PairList::build_incoming() {
   const std::size_t n = first.empty() ? 0 : first.size() - 1;
   in_first.assign(n + 1, 0);
   in_split.assign(n, 0);
   in_slot.resize(j.size());
+  owner.resize(j.size());
   static std::atomic<std::uint64_t> builds{0};  // unique over all lists (the rebuild swaps two of them)
   generation = ++builds;
   for (std::int32_t jj : j) ++in_first[static_cast<std::size_t>(jj) + 1];
@@ -180,8 +182,10 @@ void PairList::build_incoming() {
   std::vector<std::int32_t> fill(in_first.begin(), in_first.end() - 1);
   for (std::size_t i = 0; i < n; ++i) {
     in_split[i] = fill[i];  // all pairs of owners < i are placed
-    for (std::int32_t k = first[i]; k < first[i + 1]; ++k)
+    for (std::int32_t k = first[i]; k < first[i + 1]; ++k) {
       in_slot[static_cast<std::size_t>(k)] = fill[static_cast<std::size_t>(j[static_cast<std::size_t>(k)])]++;
+      owner[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i);
+    }
   }
 }
 

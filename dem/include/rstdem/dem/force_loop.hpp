@@ -88,7 +88,7 @@ template <std::size_t S, unsigned kFields>
 }
 
 // Pairs of the particles [i0, i1), in batches of touching pairs (pair_batch.hpp): pass 1 (test_entries) tests the
-// entries of a block of owners and appends the touching ones, pass 2 (evaluate_batch) gathers their kinematics and
+// next kCapacity list entries and appends the touching ones, pass 2 (evaluate_batch) gathers their kinematics and
 // evaluates the law for the whole batch, pass 3 (apply_forces) applies the forces in the order of the
 // one-pair-at-a-time loop. Serial (kBuffered = false): i's sum and j's half go straight into f/tq. Threads
 // (kBuffered = true): a particle that only one thread's chunk contributes to is written directly as well (that
@@ -162,10 +162,12 @@ template <bool kBuffered>
   }
 }
 
-// Pass 1: the neighbour test of the owners from cur on; touching entries into the batch, separated ones lose their
-// history. The batch closes at the first owner boundary at or after kTargetPairs touching pairs, or at kCapacity
-// tested entries (the rest of that owner goes into the next batch). For a law that acts only while touching
-// (Law::touching_only) the material-table index is looked up in pass 2, for the touching pairs only.
+// Pass 1: the neighbour test of the next kCapacity entries from cur on, in one flat loop over the list (the owner
+// of each entry from PairList::owner): touching entries into the batch, separated ones lose their history. A loop
+// per owner exited once per particle on a data-dependent trip count (about four entries), a mispredicted branch
+// per particle (bench/README.md, "One function per pass"). The last owner of a batch may go on in the next one
+// (split): pass 3 carries its sums. For a law that acts only while touching (Law::touching_only) the
+// material-table index is looked up in pass 2, for the touching pairs only.
 template <class Law, bool kBuffered>
 [[gnu::always_inline]] inline OwnerBlock test_entries(System& s, const LawTables<Law>& t, PairBatch& B,
                                                       PairCursor& cur, std::size_t i1) {
@@ -175,6 +177,7 @@ template <class Law, bool kBuffered>
   const std::int32_t* __restrict mat = P.material.data();
   PairList& L = s.pairs;
   const std::int32_t* __restrict first = L.first.data();
+  const std::int32_t* __restrict owner_of = L.owner.data();
   const std::int32_t* __restrict nj = L.j.data();
   const std::uint8_t* __restrict img = L.image.data();
   std::uint8_t* __restrict touching = L.touching.data();
@@ -182,7 +185,6 @@ template <class Law, bool kBuffered>
   const ImageTransform* images = s.images().data();
   const int M = t.n_materials;
   const typename Law::Params* pp = t.particle_pair.data();
-  constexpr std::int32_t kTargetPairs = PairBatch::kTargetPairs, kCapacity = PairBatch::kCapacity;
   // Software prefetch distance in entries (no effect on the results): j is random in the particle arrays, which the
   // history stream keeps evicting from L2. Entries from prefetch_end on have no entry that far ahead.
   constexpr std::int32_t kPrefetchEntries = 16;
@@ -190,67 +192,59 @@ template <class Law, bool kBuffered>
   PairInput* const in = B.input.data();
   PairInput* __restrict out = in;  // slot nb; every tested entry is written there, at most kCapacity per batch
 
+  const std::int32_t k0 = cur.resume, k_end = first[i1];
+  const std::int32_t k1 = std::min(k_end, k0 + PairBatch::kCapacity);
+  auto test = [&](std::int32_t kk) {
+    const std::int32_t owner = owner_of[kk];
+    const auto i = static_cast<std::size_t>(owner);
+    const double* xi = x[i].data();
+    const auto j = static_cast<std::size_t>(nj[kk]);
+    double xj0, xj1, xj2;
+    image_position(images, img[kk], x[j], xj0, xj1, xj2);
+    const double dx = xi[0] - xj0, dy = xi[1] - xj1, dz = xi[2] - xj2;
+    const double r2 = (dx * dx + dy * dy) + dz * dz;  // Eigen's squaredNorm order
+    const double ri = rad[i], rj = rad[j];
+    std::int32_t pidx = 0;
+    double cut = ri + rj;
+    if constexpr (!Law::touching_only) {
+      pidx = mat[i] * M + mat[j];
+      cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
+    }
+    // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every entry is
+    // written into slot nb, and nb only advances for a touching one. The tests are combined with & and |, not &&
+    // and ||: GCC compiled the short-circuit form into jumps on `near` and on the old touching flag, both 50/50
+    // (17 % of the loop's samples sat on them). r2 == 0 (coincident centres: no defined normal; cannot arise from a
+    // valid state) is skipped as at separation but keeps the history.
+    const std::uint32_t was = touching[kk];
+    const std::uint32_t apart = r2 > 0.0;
+    const std::uint32_t near = static_cast<std::uint32_t>(r2 < cut * cut) & apart;
+    std::uint32_t ends = (was & (near ^ 1u)) | (apart ^ 1u);
+    asm("" : "+r"(ends));  // keeps `ends` one value: GCC otherwise splits the test again, with a jump on `near`
+    if (__builtin_expect(ends != 0, 0)) end_contact<kBuffered>(s, hist, kk, apart != 0);
+    touching[kk] = static_cast<std::uint8_t>(near | (was & (apart ^ 1u)));  // coincident: unchanged
+    *out = PairInput{kk, owner, pidx};
+    out += near;
+  };
+  std::int32_t kk = k0;
+  for (const std::int32_t mid = std::clamp(prefetch_end, k0, k1); kk < mid; ++kk) {
+    __builtin_prefetch(&x[static_cast<std::size_t>(nj[kk + kPrefetchEntries])]);
+    test(kk);
+  }
+  for (; kk < k1; ++kk) test(kk);
+
   OwnerBlock blk;
   blk.begin = cur.owner;
-  std::size_t i = cur.owner;
-  std::int32_t resume = cur.resume;
-  while (i < i1) {
-    const std::int32_t ke = first[i + 1];
-    const auto nb = static_cast<std::int32_t>(out - in);
-    const std::int32_t stop = std::min(ke, resume + (kCapacity - nb));
-    if (resume < stop) {
-      const double* xi = x[i].data();
-      const double xi0 = xi[0], xi1 = xi[1], xi2 = xi[2];
-      const double ri = rad[i];
-      const std::int32_t mat_row = mat[i] * M;
-      const auto owner = static_cast<std::int32_t>(i);
-      auto test = [&](std::int32_t kk) {
-        const auto j = static_cast<std::size_t>(nj[kk]);
-        double xj0, xj1, xj2;
-        image_position(images, img[kk], x[j], xj0, xj1, xj2);
-        const double dx = xi0 - xj0, dy = xi1 - xj1, dz = xi2 - xj2;
-        const double r2 = (dx * dx + dy * dy) + dz * dz;  // Eigen's squaredNorm order
-        const double rj = rad[j];
-        std::int32_t pidx = 0;
-        double cut = ri + rj;
-        if constexpr (!Law::touching_only) {
-          pidx = mat_row + mat[j];
-          cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
-        }
-        // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every
-        // entry is written into slot nb, and nb only advances for a touching one. The tests are combined with &
-        // and |, not && and ||: GCC compiled the short-circuit form into jumps on `near` and on the old touching
-        // flag, both 50/50 (17 % of the loop's samples sat on them).
-        const std::uint32_t was = touching[kk];
-        const std::uint32_t apart = r2 > 0.0;
-        const std::uint32_t near = static_cast<std::uint32_t>(r2 < cut * cut) & apart;
-        std::uint32_t ends = (was & (near ^ 1u)) | (apart ^ 1u);
-        asm("" : "+r"(ends));  // keeps `ends` one value: GCC otherwise splits the test again, with a jump on `near`
-        if (__builtin_expect(ends != 0, 0)) end_contact<kBuffered>(s, hist, kk, apart != 0);
-        touching[kk] = static_cast<std::uint8_t>(near | (was & (apart ^ 1u)));  // coincident: unchanged
-        *out = PairInput{kk, owner, pidx};
-        out += near;
-      };
-      std::int32_t kk = resume;
-      for (const std::int32_t mid = std::clamp(prefetch_end, resume, stop); kk < mid; ++kk) {
-        __builtin_prefetch(&x[static_cast<std::size_t>(nj[kk + kPrefetchEntries])]);
-        test(kk);
-      }
-      for (; kk < stop; ++kk) test(kk);
-    }
-    if (stop < ke) {  // no room for the rest of owner i
-      resume = stop;
-      blk.split = true;
-      break;
-    }
-    ++i;
-    resume = first[i];
-    if (out - in >= kTargetPairs) break;
-  }
-  blk.last = blk.split ? i : i - 1;
   blk.nb = static_cast<std::int32_t>(out - in);
-  cur.owner = i;
-  cur.resume = resume;
+  if (k1 == k_end) {  // the range is done (owners without entries at its end included)
+    blk.last = i1 - 1;
+    cur.owner = i1;
+  } else {
+    const auto o = static_cast<std::size_t>(owner_of[k1]);  // owner of the next untested entry
+    blk.split = first[o] != k1;
+    blk.last = blk.split ? o : o - 1;
+    cur.owner = o;
+  }
+  cur.resume = k1;
   return blk;
 }
 
@@ -751,13 +745,13 @@ void compute_forces(System& s, const LawTables<Law>& t) {
   const int T = s.threads;
   // One thread: the direct loop (the buffered one costs 13 % more on one thread: bench/README.md, "Threads"),
   // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
+  if (!s.pairs.incoming_valid()) s.pairs.build_incoming();  // PairList::owner (pass 1); the transpose (threads)
   if (T <= 1) {
     s.force_scratch.generation = ~std::uint64_t{0};  // the slots are not maintained by the serial loop
     if (s.force_scratch.batches.empty()) s.force_scratch.batches.resize(1);
     detail::pair_range<Law, kRecord, false>(s, t, s.force_scratch.batches[0], 0, n);
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
   } else {
-    if (!s.pairs.incoming_valid()) s.pairs.build_incoming();
     ForceScratch& fs = s.force_scratch;
     detail::make_chunks(s, T);
     // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.

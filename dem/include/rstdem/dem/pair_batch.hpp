@@ -23,10 +23,8 @@ struct PairInput {
 };
 
 struct PairBatch {
-  /// A batch closes at the first owner boundary at or after kTargetPairs touching pairs (about 40 kB of lanes:
-  /// L1/L2), and at kCapacity tested entries in any case: an owner with more entries than fit is split over two
-  /// batches, its force sum carried from one to the next (force_loop.hpp), so any size ratio fits.
-  static constexpr std::int32_t kTargetPairs = 128;
+  /// A batch tests kCapacity list entries (about half of them touch in a dense bed: some 40 kB of lanes, L1/L2); the
+  /// owner at its end may go on in the next batch, its force sum carried (force_loop.hpp), so any size ratio fits.
   static constexpr std::int32_t kCapacity = 256;
   /// The lane block's stride, a compile-time constant: the pair loop addresses every field at a fixed offset.
   static constexpr std::size_t kStride = contact::LaneBuffers::stride_for(kCapacity);

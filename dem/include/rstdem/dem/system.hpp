@@ -130,11 +130,15 @@ struct PairList {
   // pair k); those whose i has a smaller index than p come before in_split[p]. Adding them in slot order
   // reproduces the serial loop's sums exactly. `generation` changes with every build.
   std::vector<std::int32_t> in_first, in_split, in_slot;
+  /// [k]: the owner i of entry k (first[i] <= k < first[i + 1]), built with the transpose: the force loop's
+  /// neighbour test runs over the entries in one flat loop (force_loop.hpp, pass 1).
+  std::vector<std::int32_t> owner;
   std::uint64_t generation = 0;
   std::size_t size() const { return j.size(); }
   void build_incoming();
   bool incoming_valid() const {
-    return !first.empty() && in_first.size() == first.size() && in_slot.size() == j.size();
+    return !first.empty() && in_first.size() == first.size() && in_slot.size() == j.size() &&
+           owner.size() == j.size();
   }
 };
 
