@@ -459,6 +459,74 @@ template <class Law, bool kRecord, bool kBuffered>
   const std::int32_t nb = blk.nb;
 
   double fi[3] = {cur.fi[0], cur.fi[1], cur.fi[2]}, ti[3] = {cur.ti[0], cur.ti[1], cur.ti[2]};
+  if constexpr (!kBuffered) {
+    // Serial: one flat loop over the batch's contacts. An owner's sums go into f/tq at the first contact of the next
+    // owner, through a selected pointer (a sink while the owner stays the same), not a branch: the owner changes
+    // every two or three contacts, unpredictably. The additions are those of the loop per owner in the same order,
+    // except that an owner without touching pairs gets no `f += 0`, which changes no bit: f and tq start at
+    // m g and 0 and are sums, never -0 (the threaded loop below does add the zeros; the engine tests compare both).
+    double sink_f[3], sink_t[3];
+    std::size_t current = cur.carrying ? blk.begin : static_cast<std::size_t>(nb > 0 ? in[0].owner : 0);
+    double* flush_f = cur.carrying ? f[current].data() : sink_f;  // where the sums of `current` go at a change
+    double* flush_t = cur.carrying ? tq[current].data() : sink_t;
+    for (std::int32_t b = 0; b < nb; ++b) {
+      if (b + kPrefetchPairs < nb) {
+        const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
+        __builtin_prefetch(&f[jp], 1);
+        __builtin_prefetch(&tq[jp], 1);
+      }
+      const auto o = static_cast<std::size_t>(in[b].owner);
+      std::uint32_t changed = o != current;
+      asm("" : "+r"(changed));  // one value: selects below, not a jump
+      double* const dst_f = changed ? flush_f : sink_f;
+      double* const dst_t = changed ? flush_t : sink_t;
+      dst_f[0] += fi[0], dst_f[1] += fi[1], dst_f[2] += fi[2];
+      dst_t[0] += ti[0], dst_t[1] += ti[1], dst_t[2] += ti[2];
+      for (int a = 0; a < 3; ++a) fi[a] = changed ? 0.0 : fi[a], ti[a] = changed ? 0.0 : ti[a];  // a new owner
+      current = o;
+      flush_f = f[o].data();
+      flush_t = tq[o].data();
+
+      const std::int32_t kk = in[b].entry;
+      const auto j = static_cast<std::size_t>(nj[kk]);
+      const std::uint8_t code = img[kk];
+      if constexpr (Law::has_batch) {
+        if (in_lanes) lanes_into_history<S, Law::lane_history>(ln, b, hist[kk]);
+      }
+      const double fx = ln[kLaneFx * S + b], fy = ln[kLaneFy * S + b], fz = ln[kLaneFz * S + b];
+      const double tjx = ln[kLaneTjx * S + b], tjy = ln[kLaneTjy * S + b], tjz = ln[kLaneTjz * S + b];
+      fi[0] += fx, fi[1] += fy, fi[2] += fz;
+      ti[0] += ln[kLaneTix * S + b], ti[1] += ln[kLaneTiy * S + b], ti[2] += ln[kLaneTiz * S + b];
+      if (code && images[code].rotated) {
+        const Mat3& rot = images[code].rotation;
+        f[j] -= rot.transpose() * Vec3(fx, fy, fz);
+        tq[j] += rot.transpose() * Vec3(tjx, tjy, tjz);
+      } else {
+        double* fj = f[j].data();
+        double* tj = tq[j].data();
+        fj[0] -= fx, fj[1] -= fy, fj[2] -= fz;
+        tj[0] += tjx, tj[1] += tjy, tj[2] += tjz;
+      }
+      if constexpr (kRecord) {
+        rec.force_on_i_N[kk] = Vec3(fx, fy, fz);
+        rec.normal_force_N[kk] = ln[kLaneNormalForce * S + b];
+        rec.tangential_force_N[kk] = ln[kLaneTangentialForce * S + b];
+        rec.overlap_m[kk] = ln[kLaneOverlap * S + b];
+      }
+    }
+    // The batch's last owner: carried into the next batch when it goes on there, else its sums into f/tq.
+    const bool any = cur.carrying || nb > 0;
+    cur.carrying = blk.split && any && current == blk.last;
+    if (!cur.carrying) {
+      if (any) {
+        flush_f[0] += fi[0], flush_f[1] += fi[1], flush_f[2] += fi[2];
+        flush_t[0] += ti[0], flush_t[1] += ti[1], flush_t[2] += ti[2];
+      }
+      fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
+    }
+    for (int a = 0; a < 3; ++a) cur.fi[a] = fi[a], cur.ti[a] = ti[a];
+    return;
+  }
   std::int32_t b = 0;
   for (std::size_t o = blk.begin; o <= blk.last; ++o) {
     if (first[o] == first[o + 1]) continue;
