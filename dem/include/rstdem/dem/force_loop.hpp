@@ -430,7 +430,13 @@ template <class Law, bool kRecord, bool kAvx2>
 }
 
 // Pass 3: the forces in the serial order (owner by owner, its entries ascending, then the owner's sum), in
-// components with Eigen's operations (fi += f, f_j -= f, t_j += t: componentwise, same bits).
+// components with Eigen's operations (fi += f, f_j -= f, t_j += t: componentwise, same bits), in one flat loop over
+// the batch's contacts. An owner's sums go out at the first contact of the next owner, through a selected pointer
+// (a sink while the owner stays the same), not a branch: the owner changes every two or three contacts,
+// unpredictably, and a loop per owner mispredicted its exit once per particle (bench/README.md, "One function per
+// pass"). The sums go to f/tq, or for a mixed particle of the threaded loop to own_*[o], which compute_forces
+// zeroes beforehand (so += gives the sum itself). An owner without touching pairs gets no `+= 0`, which changes no
+// bit: f, tq and own_* start at m g or 0 and are sums, never -0.
 template <class Law, bool kRecord, bool kBuffered>
 [[gnu::always_inline]] inline void apply_forces(System& s, PairBatch& B, const OwnerBlock& blk, PairCursor& cur,
                                                 bool in_lanes) {
@@ -446,7 +452,6 @@ template <class Law, bool kRecord, bool kBuffered>
   Vec3* __restrict own_t = fs.own_torque_Nm.data();
   const std::uint8_t* __restrict mixed = fs.mixed.data();
   PairList& L = s.pairs;
-  const std::int32_t* __restrict first = L.first.data();
   const std::int32_t* __restrict nj = L.j.data();
   const std::uint8_t* __restrict img = L.image.data();
   ContactHistory* __restrict hist = L.history.data();
@@ -458,136 +463,87 @@ template <class Law, bool kRecord, bool kBuffered>
   constexpr std::int32_t kPrefetchPairs = 8;
   const std::int32_t nb = blk.nb;
 
-  double fi[3] = {cur.fi[0], cur.fi[1], cur.fi[2]}, ti[3] = {cur.ti[0], cur.ti[1], cur.ti[2]};
-  if constexpr (!kBuffered) {
-    // Serial: one flat loop over the batch's contacts. An owner's sums go into f/tq at the first contact of the next
-    // owner, through a selected pointer (a sink while the owner stays the same), not a branch: the owner changes
-    // every two or three contacts, unpredictably. The additions are those of the loop per owner in the same order,
-    // except that an owner without touching pairs gets no `f += 0`, which changes no bit: f and tq start at
-    // m g and 0 and are sums, never -0 (the threaded loop below does add the zeros; the engine tests compare both).
-    double sink_f[3], sink_t[3];
-    std::size_t current = cur.carrying ? blk.begin : static_cast<std::size_t>(nb > 0 ? in[0].owner : 0);
-    double* flush_f = cur.carrying ? f[current].data() : sink_f;  // where the sums of `current` go at a change
-    double* flush_t = cur.carrying ? tq[current].data() : sink_t;
-    for (std::int32_t b = 0; b < nb; ++b) {
-      if (b + kPrefetchPairs < nb) {
-        const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
-        __builtin_prefetch(&f[jp], 1);
-        __builtin_prefetch(&tq[jp], 1);
-      }
-      const auto o = static_cast<std::size_t>(in[b].owner);
-      std::uint32_t changed = o != current;
-      asm("" : "+r"(changed));  // one value: selects below, not a jump
-      double* const dst_f = changed ? flush_f : sink_f;
-      double* const dst_t = changed ? flush_t : sink_t;
-      dst_f[0] += fi[0], dst_f[1] += fi[1], dst_f[2] += fi[2];
-      dst_t[0] += ti[0], dst_t[1] += ti[1], dst_t[2] += ti[2];
-      for (int a = 0; a < 3; ++a) fi[a] = changed ? 0.0 : fi[a], ti[a] = changed ? 0.0 : ti[a];  // a new owner
-      current = o;
-      flush_f = f[o].data();
-      flush_t = tq[o].data();
-
-      const std::int32_t kk = in[b].entry;
-      const auto j = static_cast<std::size_t>(nj[kk]);
-      const std::uint8_t code = img[kk];
-      if constexpr (Law::has_batch) {
-        if (in_lanes) lanes_into_history<S, Law::lane_history>(ln, b, hist[kk]);
-      }
-      const double fx = ln[kLaneFx * S + b], fy = ln[kLaneFy * S + b], fz = ln[kLaneFz * S + b];
-      const double tjx = ln[kLaneTjx * S + b], tjy = ln[kLaneTjy * S + b], tjz = ln[kLaneTjz * S + b];
-      fi[0] += fx, fi[1] += fy, fi[2] += fz;
-      ti[0] += ln[kLaneTix * S + b], ti[1] += ln[kLaneTiy * S + b], ti[2] += ln[kLaneTiz * S + b];
-      if (code && images[code].rotated) {
-        const Mat3& rot = images[code].rotation;
-        f[j] -= rot.transpose() * Vec3(fx, fy, fz);
-        tq[j] += rot.transpose() * Vec3(tjx, tjy, tjz);
-      } else {
-        double* fj = f[j].data();
-        double* tj = tq[j].data();
-        fj[0] -= fx, fj[1] -= fy, fj[2] -= fz;
-        tj[0] += tjx, tj[1] += tjy, tj[2] += tjz;
-      }
-      if constexpr (kRecord) {
-        rec.force_on_i_N[kk] = Vec3(fx, fy, fz);
-        rec.normal_force_N[kk] = ln[kLaneNormalForce * S + b];
-        rec.tangential_force_N[kk] = ln[kLaneTangentialForce * S + b];
-        rec.overlap_m[kk] = ln[kLaneOverlap * S + b];
-      }
-    }
-    // The batch's last owner: carried into the next batch when it goes on there, else its sums into f/tq.
-    const bool any = cur.carrying || nb > 0;
-    cur.carrying = blk.split && any && current == blk.last;
-    if (!cur.carrying) {
-      if (any) {
-        flush_f[0] += fi[0], flush_f[1] += fi[1], flush_f[2] += fi[2];
-        flush_t[0] += ti[0], flush_t[1] += ti[1], flush_t[2] += ti[2];
-      }
-      fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
-    }
-    for (int a = 0; a < 3; ++a) cur.fi[a] = fi[a], cur.ti[a] = ti[a];
-    return;
-  }
-  std::int32_t b = 0;
-  for (std::size_t o = blk.begin; o <= blk.last; ++o) {
-    if (first[o] == first[o + 1]) continue;
-    const std::int32_t ke = (blk.split && o == blk.last) ? cur.resume : first[o + 1];
-    if (!(o == blk.begin && cur.carrying)) fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
-    for (; b < nb && in[b].entry < ke; ++b) {
-      if (b + kPrefetchPairs < nb) {
-        const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
-        __builtin_prefetch(&f[jp], 1);
-        __builtin_prefetch(&tq[jp], 1);
-      }
-      const std::int32_t kk = in[b].entry;
-      const auto j = static_cast<std::size_t>(nj[kk]);
-      const std::uint8_t code = img[kk];
-      if constexpr (Law::has_batch) {
-        if (in_lanes) lanes_into_history<S, Law::lane_history>(ln, b, hist[kk]);
-      }
-      const double fx = ln[kLaneFx * S + b], fy = ln[kLaneFy * S + b], fz = ln[kLaneFz * S + b];
-      const double tjx = ln[kLaneTjx * S + b], tjy = ln[kLaneTjy * S + b], tjz = ln[kLaneTjz * S + b];
-      fi[0] += fx, fi[1] += fy, fi[2] += fz;
-      ti[0] += ln[kLaneTix * S + b], ti[1] += ln[kLaneTiy * S + b], ti[2] += ln[kLaneTiz * S + b];
-      const bool rotated = code && images[code].rotated;
-      if (kBuffered && mixed[j]) {
-        const auto q = static_cast<std::size_t>(slot[kk]);
-        if (rotated) {
-          const Mat3& rot = images[code].rotation;
-          pf_j[q] = rot.transpose() * Vec3(fx, fy, fz);
-          pt_j[q] = rot.transpose() * Vec3(tjx, tjy, tjz);
-        } else {
-          pf_j[q] = Vec3(fx, fy, fz);
-          pt_j[q] = Vec3(tjx, tjy, tjz);
-        }
-      } else if (rotated) {
-        const Mat3& rot = images[code].rotation;
-        f[j] -= rot.transpose() * Vec3(fx, fy, fz);
-        tq[j] += rot.transpose() * Vec3(tjx, tjy, tjz);
-      } else {
-        double* fj = f[j].data();
-        double* tj = tq[j].data();
-        fj[0] -= fx, fj[1] -= fy, fj[2] -= fz;
-        tj[0] += tjx, tj[1] += tjy, tj[2] += tjz;
-      }
-      if constexpr (kRecord) {
-        rec.force_on_i_N[kk] = Vec3(fx, fy, fz);
-        rec.normal_force_N[kk] = ln[kLaneNormalForce * S + b];
-        rec.tangential_force_N[kk] = ln[kLaneTangentialForce * S + b];
-        rec.overlap_m[kk] = ln[kLaneOverlap * S + b];
-      }
-    }
-    if (blk.split && o == blk.last) continue;  // owner o goes on in the next batch, and so do fi, ti
-    if (kBuffered && mixed[o]) {
-      own_f[o] = Vec3(fi[0], fi[1], fi[2]);
-      own_t[o] = Vec3(ti[0], ti[1], ti[2]);
+  // Where owner o's sums go.
+  auto sum_target = [&](std::size_t o, double*& to_f, double*& to_t) {
+    if constexpr (kBuffered) {
+      const bool own = mixed[o] != 0;
+      to_f = own ? own_f[o].data() : f[o].data();
+      to_t = own ? own_t[o].data() : tq[o].data();
     } else {
-      double* fo = f[o].data();
-      double* to = tq[o].data();
-      fo[0] += fi[0], fo[1] += fi[1], fo[2] += fi[2];
-      to[0] += ti[0], to[1] += ti[1], to[2] += ti[2];
+      to_f = f[o].data(), to_t = tq[o].data();
+    }
+  };
+  double fi[3] = {cur.fi[0], cur.fi[1], cur.fi[2]}, ti[3] = {cur.ti[0], cur.ti[1], cur.ti[2]};
+  double sink_f[3], sink_t[3];
+  std::size_t current = cur.carrying ? blk.begin : static_cast<std::size_t>(nb > 0 ? in[0].owner : 0);
+  double* flush_f = sink_f;  // where the sums of `current` go at the next change of owner
+  double* flush_t = sink_t;
+  if (cur.carrying) sum_target(current, flush_f, flush_t);
+  for (std::int32_t b = 0; b < nb; ++b) {
+    if (b + kPrefetchPairs < nb) {
+      const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
+      __builtin_prefetch(&f[jp], 1);
+      __builtin_prefetch(&tq[jp], 1);
+    }
+    const auto o = static_cast<std::size_t>(in[b].owner);
+    std::uint32_t changed = o != current;
+    asm("" : "+r"(changed));  // one value: selects below, not a jump
+    double* const dst_f = changed ? flush_f : sink_f;
+    double* const dst_t = changed ? flush_t : sink_t;
+    dst_f[0] += fi[0], dst_f[1] += fi[1], dst_f[2] += fi[2];
+    dst_t[0] += ti[0], dst_t[1] += ti[1], dst_t[2] += ti[2];
+    for (int a = 0; a < 3; ++a) fi[a] = changed ? 0.0 : fi[a], ti[a] = changed ? 0.0 : ti[a];  // a new owner
+    current = o;
+    sum_target(o, flush_f, flush_t);
+
+    const std::int32_t kk = in[b].entry;
+    const auto j = static_cast<std::size_t>(nj[kk]);
+    const std::uint8_t code = img[kk];
+    if constexpr (Law::has_batch) {
+      if (in_lanes) lanes_into_history<S, Law::lane_history>(ln, b, hist[kk]);
+    }
+    const double fx = ln[kLaneFx * S + b], fy = ln[kLaneFy * S + b], fz = ln[kLaneFz * S + b];
+    const double tjx = ln[kLaneTjx * S + b], tjy = ln[kLaneTjy * S + b], tjz = ln[kLaneTjz * S + b];
+    fi[0] += fx, fi[1] += fy, fi[2] += fz;
+    ti[0] += ln[kLaneTix * S + b], ti[1] += ln[kLaneTiy * S + b], ti[2] += ln[kLaneTiz * S + b];
+    const bool rotated = code && images[code].rotated;
+    if (kBuffered && mixed[j]) {
+      const auto q = static_cast<std::size_t>(slot[kk]);
+      if (rotated) {
+        const Mat3& rot = images[code].rotation;
+        pf_j[q] = rot.transpose() * Vec3(fx, fy, fz);
+        pt_j[q] = rot.transpose() * Vec3(tjx, tjy, tjz);
+      } else {
+        pf_j[q] = Vec3(fx, fy, fz);
+        pt_j[q] = Vec3(tjx, tjy, tjz);
+      }
+    } else if (rotated) {
+      const Mat3& rot = images[code].rotation;
+      f[j] -= rot.transpose() * Vec3(fx, fy, fz);
+      tq[j] += rot.transpose() * Vec3(tjx, tjy, tjz);
+    } else {
+      double* fj = f[j].data();
+      double* tj = tq[j].data();
+      fj[0] -= fx, fj[1] -= fy, fj[2] -= fz;
+      tj[0] += tjx, tj[1] += tjy, tj[2] += tjz;
+    }
+    if constexpr (kRecord) {
+      rec.force_on_i_N[kk] = Vec3(fx, fy, fz);
+      rec.normal_force_N[kk] = ln[kLaneNormalForce * S + b];
+      rec.tangential_force_N[kk] = ln[kLaneTangentialForce * S + b];
+      rec.overlap_m[kk] = ln[kLaneOverlap * S + b];
     }
   }
-  cur.carrying = blk.split;
+  // The batch's last owner: carried into the next batch when it goes on there, else its sums out.
+  const bool any = cur.carrying || nb > 0;
+  cur.carrying = blk.split && any && current == blk.last;
+  if (!cur.carrying) {
+    if (any) {
+      flush_f[0] += fi[0], flush_f[1] += fi[1], flush_f[2] += fi[2];
+      flush_t[0] += ti[0], flush_t[1] += ti[1], flush_t[2] += ti[2];
+    }
+    fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
+  }
   for (int a = 0; a < 3; ++a) cur.fi[a] = fi[a], cur.ti[a] = ti[a];
 }
 
@@ -741,22 +697,39 @@ template <class Law, bool kRecord, bool kBuffered>
   }
 }
 
-// Thread chunks: contiguous particle ranges with about equal numbers of half-list entries; wall contacts in
-// equal runs, each boundary moved forward to the next particle (all contacts of a particle in one chunk).
-inline void make_chunks(System& s, int T) {
+// Thread chunks of the pairs: contiguous particle ranges with about equal work (below), once per list and thread
+// count.
+inline void make_pair_chunks(System& s, int T) {
   ForceScratch& fs = s.force_scratch;
   const PairList& L = s.pairs;
   const std::size_t n = s.particles.size();
   const auto tn = static_cast<std::size_t>(T);
   fs.pair_chunk.assign(tn + 1, n);
   fs.pair_chunk[0] = 0;
-  const std::size_t np = L.size();
+  // Equal work, not equal entries: a touching pair costs about 3.5 times a tested entry (passes 2 and 3 and the law
+  // against pass 1, callgrind), and the touching share differs across a bed (denser at the bottom). Weights from the
+  // touching flags as the list is built; the chunks are kept for the list's life (they only decide who computes
+  // what, not the bits).
+  std::vector<std::int64_t>& cum = fs.chunk_weight;
+  cum.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::int64_t w = 0;
+    for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];
+    cum[i + 1] = cum[i] + w;
+  }
   for (std::size_t c = 1; c < tn; ++c) {
-    const auto target = static_cast<std::int32_t>(np * c / tn);
-    // first particle whose entries start at or after the target
-    fs.pair_chunk[c] = static_cast<std::size_t>(std::lower_bound(L.first.begin(), L.first.end() - 1, target) - L.first.begin());
+    const std::int64_t target = cum[n] * static_cast<std::int64_t>(c) / static_cast<std::int64_t>(tn);
+    // first particle whose work starts at or after the target
+    fs.pair_chunk[c] = static_cast<std::size_t>(std::lower_bound(cum.begin(), cum.end() - 1, target) - cum.begin());
     fs.pair_chunk[c] = std::max(fs.pair_chunk[c], fs.pair_chunk[c - 1]);
   }
+}
+
+// Thread chunks of the wall contacts: equal runs, each boundary moved forward to the next particle (all contacts of
+// a particle in one chunk); every step (cheap).
+inline void make_wall_chunks(System& s, int T) {
+  ForceScratch& fs = s.force_scratch;
+  const auto tn = static_cast<std::size_t>(T);
   const WallList& WL = s.wall_contacts;
   const std::size_t nw = WL.size();
   fs.wall_chunk.assign(tn + 1, nw);
@@ -821,9 +794,11 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
   } else {
     ForceScratch& fs = s.force_scratch;
-    detail::make_chunks(s, T);
     // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.
-    if (fs.generation != L.generation || fs.mixed_threads != T) {
+    detail::make_wall_chunks(s, T);
+    if (fs.generation != L.generation || fs.mixed_threads != T || fs.pair_chunk.size() != static_cast<std::size_t>(T) + 1 ||
+        fs.pair_chunk.back() != n) {
+      detail::make_pair_chunks(s, T);
       fs.pair_force_N.assign(L.size(), Vec3::Zero());
       fs.pair_torque_Nm.assign(L.size(), Vec3::Zero());
       fs.generation = L.generation;
@@ -831,6 +806,10 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     }
     fs.own_force_N.resize(n);
     fs.own_torque_Nm.resize(n);
+    for (const std::int32_t p : fs.mixed_particles) {  // pass 3 adds a mixed owner's sums to these
+      fs.own_force_N[static_cast<std::size_t>(p)] = Vec3::Zero();
+      fs.own_torque_Nm[static_cast<std::size_t>(p)] = Vec3::Zero();
+    }
     fs.wall_force_N.resize(WL.size());
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
