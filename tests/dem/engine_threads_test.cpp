@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <iostream>
 #include <string>
 #include <type_traits>
 
@@ -253,21 +254,28 @@ TEST_P(EngineThreads, ContactLanesGiveTheBitsOfTheOneContactPath) {
 }
 
 #ifdef RSTDEM_LANES_AVX2_DISPATCH
-// The portable build compiles the pair loop and the lane law twice, for the baseline and for AVX2, and picks one at
-// run time (force_loop.hpp): both copies must give the same bits (no FMA in either).
+// The portable build compiles the pair loop and the lane law twice, for the baseline and for AVX2, and the lane law
+// a third time for AVX-512, and picks at run time (force_loop.hpp): all copies must give the same bits (no FMA).
 TEST_P(EngineThreads, BaselineAndAvx2CopiesGiveTheSameBits) {
   const Case c = GetParam();
   bool& avx2 = detail::avx2_copies_enabled();
+  bool& avx512 = detail::avx512_law_enabled();
   if (!avx2) GTEST_SKIP() << "this CPU has no AVX2: only the baseline copy can run";
-  Simulation wide, baseline;
-  wide.series.every_n_steps = baseline.series.every_n_steps = 100;
+  const bool had_avx512 = avx512;
+  Simulation wide, avx2_only, baseline;
+  wide.series.every_n_steps = avx2_only.series.every_n_steps = baseline.series.every_n_steps = 100;
   const bool aged = c == Case::EepaSector;
-  run_case(wide, c, 1, false, aged);
+  run_case(wide, c, 1, false, aged);  // with the AVX-512 lane law where the CPU has it
+  avx512 = false;
+  run_case(avx2_only, c, 1, false, aged);
   avx2 = false;
   run_case(baseline, c, 1, false, aged);
   avx2 = true;
+  avx512 = had_avx512;
   expect_busy(wide, c);
   expect_identical(wide, baseline);
+  expect_identical(avx2_only, baseline);
+  if (!had_avx512) std::cout << "[ note ] this CPU has no AVX-512: its lane law copy was not run\n";
 }
 #endif
 

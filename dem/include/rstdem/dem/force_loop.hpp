@@ -44,12 +44,25 @@ template <class Law>
                                                                             const contact::ContactLanes& c) {
   Law::compute_batch(p, c);
 }
+// A third copy of the lane law with AVX-512 (8 lanes), where the CPU has it: the law is bound by the throughput of
+// its roots and divisions (bench/README.md, "One function per pass"). Still no FMA: the same bits.
+template <class Law>
+[[gnu::flatten, gnu::noinline, gnu::target("avx512f,avx512dq,avx512vl,avx2,prefer-vector-width=512")]] void
+law_in_lanes_avx512(const typename Law::Params& p, const contact::ContactLanes& c) {
+  Law::compute_batch(p, c);
+}
 /// Whether the AVX2 copies run: the CPU's answer, settable so that a test can run both copies on one machine.
 inline bool& avx2_copies_enabled() {
   static bool yes = __builtin_cpu_supports("avx2");
   return yes;
 }
 inline bool cpu_has_avx2() { return avx2_copies_enabled(); }
+/// Whether the AVX2 pair loop calls the AVX-512 lane law: the CPU's answer, settable for the same test.
+inline bool& avx512_law_enabled() {
+  static bool yes =
+      __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+  return yes;
+}
 #endif
 
 // The history fields the law's batch forms use (Law::lane_history, lanes.hpp: LaneHistory), into lane b of a lane
@@ -414,8 +427,12 @@ template <class Law, bool kRecord, bool kAvx2>
           }
       // history fields gathered in the loop above, stored back in pass 3
 #ifdef RSTDEM_LANES_AVX2_DISPATCH
-      if constexpr (kAvx2) law_in_lanes_avx2<Law>(pp[lane_params], c);
-      else law_in_lanes<Law>(pp[lane_params], c);
+      if constexpr (kAvx2) {
+        if (avx512_law_enabled()) law_in_lanes_avx512<Law>(pp[lane_params], c);
+        else law_in_lanes_avx2<Law>(pp[lane_params], c);
+      } else {
+        law_in_lanes<Law>(pp[lane_params], c);
+      }
 #else
       law_in_lanes<Law>(pp[lane_params], c);
 #endif
