@@ -261,6 +261,53 @@ template <class Law, bool kBuffered>
   return blk;
 }
 
+// Pass 2's lane loop: from the gathered differences to the normal, overlap, contact-point velocity, R* and m*. Like
+// the lane law, a copy for AVX-512 where the CPU has it (a root and a division per contact).
+template <std::size_t S>
+[[gnu::always_inline]] inline void kinematics_in_lanes(double* __restrict ln, std::int32_t nb) {
+  using namespace contact;  // the LaneField names
+  double* __restrict nx = ln + kLaneNx * S;
+  double* __restrict ny = ln + kLaneNy * S;
+  double* __restrict nz = ln + kLaneNz * S;
+  double* __restrict vx = ln + kLaneVx * S;
+  double* __restrict vy = ln + kLaneVy * S;
+  double* __restrict vz = ln + kLaneVz * S;
+  double* __restrict overlap = ln + kLaneOverlap * S;
+  double* __restrict overlap_rate = ln + kLaneOverlapRate * S;
+  double* __restrict r_eff = ln + kLaneREff * S;
+  double* __restrict m_eff = ln + kLaneMEff * S;
+  const double* __restrict ax = ln + kLaneSpinSumX * S;
+  const double* __restrict ay = ln + kLaneSpinSumY * S;
+  const double* __restrict az = ln + kLaneSpinSumZ * S;
+  const double* __restrict ri = ln + kLaneRi * S;
+  const double* __restrict rj = ln + kLaneRj * S;
+  const double* __restrict mi = ln + kLaneMassI * S;
+  const double* __restrict mj = ln + kLaneMassJ * S;
+#pragma omp simd
+  for (std::int32_t b = 0; b < nb; ++b) {
+    const double dx = nx[b], dy = ny[b], dz = nz[b];
+    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double inv_dist = 1.0 / dist;
+    const double ux = dx * inv_dist, uy = dy * inv_dist, uz = dz * inv_dist;
+    const double rvx = vx[b] - (ay[b] * uz - az[b] * uy);
+    const double rvy = vy[b] - (az[b] * ux - ax[b] * uz);
+    const double rvz = vz[b] - (ax[b] * uy - ay[b] * ux);
+    nx[b] = ux, ny[b] = uy, nz[b] = uz;
+    overlap[b] = ri[b] + rj[b] - dist;
+    vx[b] = rvx, vy[b] = rvy, vz[b] = rvz;
+    overlap_rate[b] = -(rvx * ux + rvy * uy + rvz * uz);
+    r_eff[b] = ri[b] * rj[b] / (ri[b] + rj[b]);
+    m_eff[b] = mi[b] * mj[b] / (mi[b] + mj[b]);
+  }
+}
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+template <std::size_t S>
+[[gnu::noinline, gnu::target("avx512f,avx512dq,avx512vl,avx2,prefer-vector-width=512")]] void kinematics_in_lanes_avx512(
+    double* ln, std::int32_t nb) {
+  kinematics_in_lanes<S>(ln, nb);
+}
+#endif
+
 // Pass 2: the kinematics of the batch's nb pairs in lanes, with the operations of the one-pair loop in the same order
 // (same bits; Eigen's 3-vector reductions are (x + y) + z, its cross product (a1 b2 - a2 b1, a2 b0 - a0 b2,
 // a0 b1 - a1 b0)), then the law, either in lanes (Law::has_batch) or one contact after the other. Returns whether
@@ -349,41 +396,12 @@ template <class Law, bool kRecord, bool kAvx2>
     }
   }
   // The rest in lanes: normal, overlap, contact-point velocity v_i - v_j - (R_i w_i + R_j w_j) x n, R*, m*.
-  {
-    double* __restrict nx = ln + kLaneNx * S;
-    double* __restrict ny = ln + kLaneNy * S;
-    double* __restrict nz = ln + kLaneNz * S;
-    double* __restrict vx = ln + kLaneVx * S;
-    double* __restrict vy = ln + kLaneVy * S;
-    double* __restrict vz = ln + kLaneVz * S;
-    double* __restrict overlap = ln + kLaneOverlap * S;
-    double* __restrict overlap_rate = ln + kLaneOverlapRate * S;
-    double* __restrict r_eff = ln + kLaneREff * S;
-    double* __restrict m_eff = ln + kLaneMEff * S;
-    const double* __restrict ax = ln + kLaneSpinSumX * S;
-    const double* __restrict ay = ln + kLaneSpinSumY * S;
-    const double* __restrict az = ln + kLaneSpinSumZ * S;
-    const double* __restrict ri = ln + kLaneRi * S;
-    const double* __restrict rj = ln + kLaneRj * S;
-    const double* __restrict mi = ln + kLaneMassI * S;
-    const double* __restrict mj = ln + kLaneMassJ * S;
-#pragma omp simd
-    for (std::int32_t b = 0; b < nb; ++b) {
-      const double dx = nx[b], dy = ny[b], dz = nz[b];
-      const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
-      const double inv_dist = 1.0 / dist;
-      const double ux = dx * inv_dist, uy = dy * inv_dist, uz = dz * inv_dist;
-      const double rvx = vx[b] - (ay[b] * uz - az[b] * uy);
-      const double rvy = vy[b] - (az[b] * ux - ax[b] * uz);
-      const double rvz = vz[b] - (ax[b] * uy - ay[b] * ux);
-      nx[b] = ux, ny[b] = uy, nz[b] = uz;
-      overlap[b] = ri[b] + rj[b] - dist;
-      vx[b] = rvx, vy[b] = rvy, vz[b] = rvz;
-      overlap_rate[b] = -(rvx * ux + rvy * uy + rvz * uz);
-      r_eff[b] = ri[b] * rj[b] / (ri[b] + rj[b]);
-      m_eff[b] = mi[b] * mj[b] / (mi[b] + mj[b]);
-    }
-  }
+#ifdef RSTDEM_LANES_AVX2_DISPATCH
+  if (kAvx2 && avx512_law_enabled()) kinematics_in_lanes_avx512<S>(ln, nb);
+  else kinematics_in_lanes<S>(ln, nb);
+#else
+  kinematics_in_lanes<S>(ln, nb);
+#endif
   contact::ContactLanes c = B.lanes.view(nb, dt);
   c.want_tangential_magnitude = kRecord;
   // One contact through Law::compute on its history in place; the result into the lanes (and, for a batch in
