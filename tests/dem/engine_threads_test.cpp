@@ -254,8 +254,9 @@ TEST_P(EngineThreads, ContactLanesGiveTheBitsOfTheOneContactPath) {
 }
 
 #ifdef RSTDEM_LANES_AVX2_DISPATCH
-// The portable build compiles the pair loop and the lane law twice, for the baseline and for AVX2, and the lane law
-// a third time for AVX-512, and picks at run time (force_loop.hpp): all copies must give the same bits (no FMA).
+// The portable build compiles the pair loop and the lane law twice, for the baseline and for AVX2, the lane law and
+// the lane kinematics a third time for AVX-512, and picks at run time (force_loop.hpp): all copies must give the
+// same bits (no FMA).
 TEST_P(EngineThreads, BaselineAndAvx2CopiesGiveTheSameBits) {
   const Case c = GetParam();
   bool& avx2 = detail::avx2_copies_enabled();

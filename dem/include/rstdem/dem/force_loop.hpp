@@ -179,8 +179,8 @@ template <bool kBuffered>
 // of each entry from PairList::owner): touching entries into the batch, separated ones lose their history. A loop
 // per owner exited once per particle on a data-dependent trip count (about four entries), a mispredicted branch
 // per particle (bench/README.md, "One function per pass"). The last owner of a batch may go on in the next one
-// (split): pass 3 carries its sums. For a law that acts only while touching (Law::touching_only) the
-// material-table index is looked up in pass 2, for the touching pairs only.
+// (split): pass 3 carries its sums. The material-table index is looked up in pass 2, for the touching pairs only; here
+// only a law with a range beyond touching (not Law::touching_only) needs it, for the cut-off.
 template <class Law, bool kBuffered>
 [[gnu::always_inline]] inline OwnerBlock test_entries(System& s, const LawTables<Law>& t, PairBatch& B,
                                                       PairCursor& cur, std::size_t i1) {
@@ -217,12 +217,8 @@ template <class Law, bool kBuffered>
     const double dx = xi[0] - xj0, dy = xi[1] - xj1, dz = xi[2] - xj2;
     const double r2 = (dx * dx + dy * dy) + dz * dz;  // Eigen's squaredNorm order
     const double ri = rad[i], rj = rad[j];
-    std::int32_t pidx = 0;
     double cut = ri + rj;
-    if constexpr (!Law::touching_only) {
-      pidx = mat[i] * M + mat[j];
-      cut = ri + rj + Law::interaction_range_m(pp[pidx], ri, rj);
-    }
+    if constexpr (!Law::touching_only) cut = ri + rj + Law::interaction_range_m(pp[mat[i] * M + mat[j]], ri, rj);
     // Branch-free on the touching test (it is about 50/50 in a dense bed, so a branch mispredicts): every entry is
     // written into slot nb, and nb only advances for a touching one. The tests are combined with & and |, not &&
     // and ||: GCC compiled the short-circuit form into jumps on `near` and on the old touching flag, both 50/50
@@ -235,7 +231,7 @@ template <class Law, bool kBuffered>
     asm("" : "+r"(ends));  // keeps `ends` one value: GCC otherwise splits the test again, with a jump on `near`
     if (__builtin_expect(ends != 0, 0)) end_contact<kBuffered>(s, hist, kk, apart != 0);
     touching[kk] = static_cast<std::uint8_t>(near | (was & (apart ^ 1u)));  // coincident: unchanged
-    *out = PairInput{kk, owner, pidx};
+    *out = PairInput{kk, owner, 0};  // params: pass 2
     out += near;
   };
   std::int32_t kk = k0;
@@ -339,14 +335,13 @@ template <class Law, bool kRecord, bool kAvx2>
   double* __restrict ln = B.lanes.block.data();  // field f, lane b: ln[f * S + b] (lanes.hpp, LaneField)
   const double dt = s.settings.dt_s;
   constexpr std::int32_t kPrefetchPairs = 8;  // software prefetch distance in pairs (no effect on the results)
-  // The last byte of the history fields the lanes read (ContactHistory's layout): a record starts at 0 or 32 in its
-  // cache line, so fields beyond byte 31 may lie on the next one.
+  // The last byte of the history fields the lanes read (ContactHistory's layout): with the first byte, the record's
+  // part that the gather reads may span two cache lines (records are 96 bytes, not line-aligned).
   constexpr std::size_t kHistoryLastByte =
       Law::lanes_read_aged_adhesion ? offsetof(ContactHistory, aged_adhesion_N) + 7
       : (Law::lane_history & contact::kLaneHistoryPlastic) ? offsetof(ContactHistory, adhesive_stiffness) + 7
       : (Law::lane_history & contact::kLaneHistoryRolling) ? offsetof(ContactHistory, rolling_torque_Nm) + 23
                                                             : offsetof(ContactHistory, tangential_spring_m) + 23;
-  static_assert(sizeof(ContactHistory) % 32 == 0, "records start at 0 or 32 in a cache line");
 
   // Gather: x_i - x_j into the normal's lanes, v_i - v_j into the velocity's, w_i - w_j, R_i w_i + R_j w_j, the
   // radii and masses.
@@ -360,13 +355,13 @@ template <class Law, bool kRecord, bool kAvx2>
       if constexpr (Law::has_batch && Law::lane_history != contact::kLaneHistoryNone) {
         const char* rec = reinterpret_cast<const char*>(&hist[in[b + kPrefetchPairs].entry]);
         __builtin_prefetch(rec);
-        if constexpr (kHistoryLastByte >= 32) __builtin_prefetch(rec + kHistoryLastByte);  // may be the next line
+        __builtin_prefetch(rec + kHistoryLastByte);  // the next line, or the same one again (harmless)
       }
     }
     const auto owner = static_cast<std::size_t>(in[b].owner);
     const std::int32_t kk = in[b].entry;
     const auto j = static_cast<std::size_t>(nj[kk]);
-    if constexpr (Law::touching_only) in[b].params = mat[owner] * M + mat[j];  // pass 1 left it to here
+    in[b].params = mat[owner] * M + mat[j];
     const std::uint8_t code = img[kk];
     double xj0, xj1, xj2;
     image_position(images, code, x[j], xj0, xj1, xj2);
@@ -509,8 +504,9 @@ template <class Law, bool kRecord, bool kBuffered>
     }
   };
   double fi[3] = {cur.fi[0], cur.fi[1], cur.fi[2]}, ti[3] = {cur.ti[0], cur.ti[1], cur.ti[2]};
+  // Not carrying, fi and ti are 0 and go to the sink at the first contact.
   double sink_f[3], sink_t[3];
-  std::size_t current = cur.carrying ? blk.begin : static_cast<std::size_t>(nb > 0 ? in[0].owner : 0);
+  std::size_t current = blk.begin;
   double* flush_f = sink_f;  // where the sums of `current` go at the next change of owner
   double* flush_t = sink_t;
   if (cur.carrying) sum_target(current, flush_f, flush_t);
@@ -569,14 +565,12 @@ template <class Law, bool kRecord, bool kBuffered>
       rec.overlap_m[kk] = ln[kLaneOverlap * S + b];
     }
   }
-  // The batch's last owner: carried into the next batch when it goes on there, else its sums out.
-  const bool any = cur.carrying || nb > 0;
-  cur.carrying = blk.split && any && current == blk.last;
+  // The batch's last owner: carried into the next batch when it goes on there, else its sums out (to the sink when
+  // the batch had no contact and carried nothing).
+  cur.carrying = blk.split && current == blk.last;
   if (!cur.carrying) {
-    if (any) {
-      flush_f[0] += fi[0], flush_f[1] += fi[1], flush_f[2] += fi[2];
-      flush_t[0] += ti[0], flush_t[1] += ti[1], flush_t[2] += ti[2];
-    }
+    flush_f[0] += fi[0], flush_f[1] += fi[1], flush_f[2] += fi[2];
+    flush_t[0] += ti[0], flush_t[1] += ti[1], flush_t[2] += ti[2];
     fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
   }
   for (int a = 0; a < 3; ++a) cur.fi[a] = fi[a], cur.ti[a] = ti[a];
@@ -745,8 +739,7 @@ inline void make_pair_chunks(System& s, int T) {
   // against pass 1, callgrind), and the touching share differs across a bed (denser at the bottom). Weights from the
   // touching flags as the list is built; the chunks are kept for the list's life (they only decide who computes
   // what, not the bits).
-  std::vector<std::int64_t>& cum = fs.chunk_weight;
-  cum.assign(n + 1, 0);
+  std::vector<std::int64_t> cum(n + 1, 0);  // work of the owners before i
   for (std::size_t i = 0; i < n; ++i) {
     std::int64_t w = 0;
     for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];

@@ -23,7 +23,7 @@ struct PairInput {
 };
 
 struct PairBatch {
-  /// A batch tests kCapacity list entries (about half of them touch in a dense bed: some 40 kB of lanes, L1/L2); the
+  /// A batch tests kCapacity list entries (about half of them touch in a dense bed: 48 fields x 128 pairs x 8 B, some 49 kB of lanes, L1/L2); the
   /// owner at its end may go on in the next batch, its force sum carried (force_loop.hpp), so any size ratio fits.
   static constexpr std::int32_t kCapacity = 256;
   /// The lane block's stride, a compile-time constant: the pair loop addresses every field at a fixed offset.

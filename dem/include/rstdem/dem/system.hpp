@@ -158,7 +158,6 @@ struct ForceScratch {
   std::vector<std::uint8_t> mixed;
   std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
   int mixed_threads = 0;
-  std::vector<std::int64_t> chunk_weight;           ///< make_pair_chunks: work of the owners before i (prefix sum)
   std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
 };
 

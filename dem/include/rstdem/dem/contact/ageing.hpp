@@ -83,10 +83,7 @@ struct WithAgeing {
     }
   }
   static double interaction_range_m(const Params& p, double ri, double rj) { return Inner::interaction_range_m(p, ri, rj); }
-  static constexpr bool touching_only = [] {
-    if constexpr (requires { Inner::touching_only; }) return bool(Inner::touching_only);
-    else return false;
-  }();
+  static constexpr bool touching_only = declares_touching_only<Inner>();  ///< the inner model's (aged pull-off: in contact)
 };
 
 }  // namespace normal

@@ -88,12 +88,7 @@ struct ContactLaw {
     Rolling::apply_batch(p.rolling, c);
   }
 
-  /// The normal model declares that it acts only while touching (interaction range 0): the engine's neighbour test is
-  /// then r < R_i + R_j without the material table. A model that does not say so is asked for its range per pair.
-  static constexpr bool touching_only = [] {
-    if constexpr (requires { Normal::touching_only; }) return bool(Normal::touching_only);
-    else return false;
-  }();
+  static constexpr bool touching_only = declares_touching_only<Normal>();  ///< sub_model.hpp
 
   /// Interaction range beyond touching (0 for the core laws; > 0 for e.g. liquid bridges): the engine calls
   /// compute while overlap_m > -range and resets the history to {} once the pair separates beyond it.

@@ -208,7 +208,7 @@ struct Eepa {
   }
 
   static double interaction_range_m(const Params&, double, double) { return 0.0; }
-  static constexpr bool touching_only = true;  ///< no force beyond touching (range 0): see ContactLaw::touching_only
+  static constexpr bool touching_only = true;  ///< no force beyond touching (range 0): see declares_touching_only (sub_model.hpp)
 };
 
 }  // namespace rstdem::dem::contact::normal

@@ -60,4 +60,13 @@ concept SecondarySubModel = requires(const typename M::Params& p, const PairKine
   { M::make_params(pm) } -> std::same_as<typename M::Params>;
 };
 
+/// Whether a normal model declares that it acts only while touching (interaction range 0): the engine's neighbour
+/// test is then r < R_i + R_j without the material table (force_loop.hpp, pass 1). Not declared: false, and the
+/// engine asks the model for its range per pair.
+template <class M>
+constexpr bool declares_touching_only() {
+  if constexpr (requires { M::touching_only; }) return bool(M::touching_only);
+  else return false;
+}
+
 }  // namespace rstdem::dem::contact
