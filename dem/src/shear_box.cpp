@@ -103,6 +103,8 @@ namespace {
 ShearBoxPhase timed(Simulation& sim, std::int64_t steps) {
   ShearBoxPhase ph;
   const std::int64_t r0 = sim.system.rebuild_count, t0 = sim.system.rebuild_wall_time_ns;
+  const std::int64_t rp0 = sim.system.rebuild_parallel_ns, f0 = sim.system.force_scratch.force_ns;
+  const std::vector<std::int64_t> busy0 = sim.system.force_scratch.thread_busy_ns;
   const std::clock_t cpu0 = std::clock();
   const auto start = std::chrono::steady_clock::now();
   sim.run(steps);
@@ -117,6 +119,11 @@ ShearBoxPhase timed(Simulation& sim, std::int64_t steps) {
     ph.mixed_fraction = static_cast<double>(sim.system.force_scratch.mixed_particles.size()) /
                         static_cast<double>(sim.system.particles.size());
   ph.kinetic_energy_J = sim.system.kinetic_energy_J();
+  ph.force_time_s = 1e-9 * static_cast<double>(sim.system.force_scratch.force_ns - f0);
+  ph.rebuild_parallel_time_s = 1e-9 * static_cast<double>(sim.system.rebuild_parallel_ns - rp0);
+  const std::vector<std::int64_t>& busy = sim.system.force_scratch.thread_busy_ns;
+  for (std::size_t k = 0; k < busy.size(); ++k)
+    ph.thread_busy_s.push_back(1e-9 * static_cast<double>(busy[k] - (k < busy0.size() ? busy0[k] : 0)));
   return ph;
 }
 }  // namespace

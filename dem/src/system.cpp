@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <utility>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -189,6 +190,41 @@ void PairList::build_incoming() {
   }
 }
 
+std::size_t thread_range_begin(std::size_t n, const std::vector<double>& share, std::size_t t, std::size_t nt) {
+  if (t >= nt) return n;
+  if (share.size() != nt) return n * t / nt;
+  double before = 0.0;
+  for (std::size_t k = 0; k < t; ++k) before += share[k];
+  return std::min(n, static_cast<std::size_t>(std::llround(before * static_cast<double>(n))));
+}
+
+namespace {
+// The calling OpenMP thread's part [first, second) of n items (thread_range_begin).
+std::pair<std::size_t, std::size_t> this_thread_range(std::size_t n, const std::vector<double>& share) {
+  const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+  return {thread_range_begin(n, share, tid, nt), thread_range_begin(n, share, tid + 1, nt)};
+}
+}  // namespace
+
+void estimate_thread_shares(const std::vector<std::int64_t>& work, const std::vector<std::int64_t>& busy_ns,
+                            std::vector<double>& share) {
+  const std::size_t nt = work.size();
+  if (nt == 0 || busy_ns.size() != nt) return;
+  std::vector<double> speed(nt);
+  for (std::size_t k = 0; k < nt; ++k) {
+    if (work[k] <= 0 || busy_ns[k] <= 0) return;
+    speed[k] = static_cast<double>(work[k]) / static_cast<double>(busy_ns[k]);
+  }
+  const double floor = 1.0 / (4.0 * static_cast<double>(nt));
+  double total = 0.0;
+  for (double v : speed) total += v;
+  for (double& v : speed) v = std::max(v / total, floor);
+  total = 0.0;
+  for (double v : speed) total += v;
+  share.resize(nt);
+  for (std::size_t k = 0; k < nt; ++k) share[k] = speed[k] / total;
+}
+
 void System::kick_drift() {
   const double dt = settings.dt_s, h = 0.5 * dt;
   Particles& p = particles;
@@ -207,9 +243,13 @@ void System::kick_drift() {
   double max_d2 = 0.0;
   // Per-particle updates: the same bits with any thread count (max is exact). Small systems stay serial (a
   // fork/join costs more than the loop).
+  // The threads' parts follow their measured speeds (thread_share), like the force loop's chunks.
   const int T = n >= kParallelIntegrationMin ? threads : 1;
-#pragma omp parallel for num_threads(T) if (T > 1) schedule(static) reduction(max : max_d2)
-  for (std::size_t i = 0; i < n; ++i) {
+  const std::vector<double>& share = force_scratch.thread_share;
+#pragma omp parallel num_threads(T) if (T > 1) reduction(max : max_d2)
+  {
+  const auto [i0, i1] = this_thread_range(n, share);
+  for (std::size_t i = i0; i < i1; ++i) {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
     double d2 = 0.0;
@@ -226,6 +266,7 @@ void System::kick_drift() {
     }
     max_d2 = std::max(max_d2, d2);
   }
+  }  // omp parallel
   if (max_displacement2_m2_ != std::numeric_limits<double>::infinity()) max_displacement2_m2_ = max_d2;
   for (std::size_t k = 0; k < walls.size(); ++k) {
     Wall& wl = walls[k];
@@ -299,8 +340,11 @@ void System::kick() {
   const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
   const std::uint8_t* __restrict flags = p.flags.data();
   const int T = n >= kParallelIntegrationMin ? threads : 1;
-#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+  const std::vector<double>& share = force_scratch.thread_share;
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+  const auto [i0, i1] = this_thread_range(n, share);
+  for (std::size_t i = i0; i < i1; ++i) {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
     for (int a = 0; a < 3; ++a) {
@@ -309,6 +353,7 @@ void System::kick() {
       if (!(fl & kHoldOmega)) w[c] += hi * t[c];
     }
   }
+  }  // omp parallel
 }
 
 void System::finish_step() {
@@ -438,17 +483,41 @@ void System::rebuild_neighbours() {
   // 1. Collect the live histories keyed by ids (the indices are about to change).
   std::vector<std::int64_t>& rec_owner = scratch_.rec_owner;  // id of i
   std::vector<HistoryRecord>& recs = scratch_.recs;
-  rec_owner.clear();
-  recs.clear();
   const std::size_t old_n = pairs.first.empty() ? 0 : pairs.first.size() - 1;
-  for (std::size_t i = 0; i < old_n; ++i)
+  const int T = std::max(1, threads);
+  // In the list's order, by thread ranges of owners: count, then each thread writes at its offset (serial, this
+  // was a fifth of the rebuild time with two threads). Sizes only grow: the records are overwritten, not cleared.
+  std::vector<std::size_t> rec_offset(static_cast<std::size_t>(T) + 1, 0);
+  const auto collect_start = std::chrono::steady_clock::now();
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+  const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+  const auto [i0, i1] = this_thread_range(old_n, force_scratch.thread_share);
+  std::size_t touching = 0;
+  if (i1 > i0)
+    for (std::int32_t k = pairs.first[i0]; k < pairs.first[i1]; ++k) touching += pairs.touching[static_cast<std::size_t>(k)];
+  rec_offset[tid + 1] = touching;
+#pragma omp barrier
+#pragma omp single
+  {
+    for (std::size_t t = 0; t < nt; ++t) rec_offset[t + 1] += rec_offset[t];
+    rec_owner.resize(rec_offset[nt]);
+    recs.resize(rec_offset[nt]);
+  }  // implicit barrier
+  std::size_t r = rec_offset[tid];
+  for (std::size_t i = i0; i < i1; ++i)
     for (std::int32_t k = pairs.first[i]; k < pairs.first[i + 1]; ++k) {
       if (!pairs.touching[static_cast<std::size_t>(k)]) continue;
-      HistoryRecord r{p.id[static_cast<std::size_t>(pairs.j[static_cast<std::size_t>(k)])], pairs.history[static_cast<std::size_t>(k)]};
-      if (turns[i]) rotate_history(r.history, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
-      rec_owner.push_back(p.id[i]);
-      recs.push_back(r);
+      HistoryRecord& rec = recs[r];
+      rec.partner = p.id[static_cast<std::size_t>(pairs.j[static_cast<std::size_t>(k)])];
+      rec.history = pairs.history[static_cast<std::size_t>(k)];
+      if (turns[i]) rotate_history(rec.history, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
+      rec_owner[r++] = p.id[i];
     }
+  }  // omp parallel
+  if (T > 1)
+    rebuild_parallel_ns +=
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - collect_start).count();
   std::vector<std::int64_t>& wrec_owner = scratch_.wrec_owner;
   std::vector<HistoryRecord>& wrecs = scratch_.wrecs;
   wrec_owner.clear();
@@ -548,14 +617,14 @@ void System::rebuild_neighbours() {
   np.j.clear();
   np.image.clear();
   // Threads: contiguous particle ranges into per-thread lists, concatenated in range order (the serial list).
-  const int T = std::max(1, threads);
   std::vector<std::vector<std::int32_t>> part_j(static_cast<std::size_t>(T - 1));
   std::vector<std::vector<std::uint8_t>> part_image(static_cast<std::size_t>(T - 1));
   std::vector<std::size_t> part_begin(static_cast<std::size_t>(T) + 1, n);
+  const auto candidates_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
-  const std::size_t i0 = n * tid / nt, i1 = n * (tid + 1) / nt;
+  const auto [i0, i1] = this_thread_range(n, force_scratch.thread_share);
   part_begin[tid] = i0;
   std::vector<std::int32_t>& out_j = tid == 0 ? np.j : part_j[tid - 1];
   std::vector<std::uint8_t>& out_image = tid == 0 ? np.image : part_image[tid - 1];
@@ -609,6 +678,7 @@ void System::rebuild_neighbours() {
   out_j.resize(count);
   out_image.resize(count);
   }  // omp parallel
+  const auto candidates_end = std::chrono::steady_clock::now();
   for (std::size_t t = 1; t < static_cast<std::size_t>(T); ++t) {
     if (part_begin[t] >= n || t - 1 >= part_j.size()) break;
     const auto base = static_cast<std::int32_t>(np.j.size());
@@ -616,8 +686,9 @@ void System::rebuild_neighbours() {
     np.j.insert(np.j.end(), part_j[t - 1].begin(), part_j[t - 1].end());
     np.image.insert(np.image.end(), part_image[t - 1].begin(), part_image[t - 1].end());
   }
-  np.touching.assign(np.j.size(), 0);
-  np.history.assign(np.j.size(), ContactHistory{});
+  // Every entry's touching flag and history are written by the carry-over below (in parallel): no serial fill.
+  np.touching.resize(np.j.size());
+  np.history.resize(np.j.size());
 
   // 5. Carry the histories over: records grouped by the new index of their reference particle.
   auto group = [&](const std::vector<std::int64_t>& owner, std::vector<std::int32_t>& start, std::vector<std::int32_t>& idx) {
@@ -631,8 +702,13 @@ void System::rebuild_neighbours() {
   std::vector<std::int32_t>& rstart = scratch_i_;
   std::vector<std::int32_t>& ridx = scratch_j_;
   group(rec_owner, rstart, ridx);
+  const auto carry_start = std::chrono::steady_clock::now();
 #pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
+      np.history[static_cast<std::size_t>(k)] = ContactHistory{};
+      np.touching[static_cast<std::size_t>(k)] = 0;
+    }
     if (rstart[i] == rstart[i + 1]) continue;
     for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
       const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
@@ -645,6 +721,9 @@ void System::rebuild_neighbours() {
       }
     }
   }
+  if (T > 1)
+    rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
+        (candidates_end - candidates_start) + (std::chrono::steady_clock::now() - carry_start)).count();
   std::swap(pairs, np);
   pairs.build_incoming();
 

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include <unistd.h>
 
@@ -237,6 +239,39 @@ TEST_P(EngineThreads, TwoThreadsGiveTheBitsOfOne) {
   expect_same(one.particle_stress_Pa(), two.particle_stress_Pa(), "particle stress");
 }
 
+// The threads' shares of the work follow their measured speeds (unequal cores); any split must give the bits of one
+// thread, including very uneven ones, and the pair chunks must really follow the shares asked for.
+TEST_P(EngineThreads, UnevenThreadSharesGiveTheBitsOfOne) {
+  const Case c = GetParam();
+  Simulation one;
+  run_case(one, c, 1);
+  for (const std::vector<double>& share : {std::vector<double>{0.2, 0.8}, std::vector<double>{0.85, 0.15}}) {
+    SCOPED_TRACE("shares " + std::to_string(share[0]) + " / " + std::to_string(share[1]));
+    Simulation two;
+    two.system.force_scratch.fixed_thread_share = share;
+    run_case(two, c, 2);
+    expect_identical(one, two);
+    const ForceScratch& fs = two.system.force_scratch;
+    ASSERT_EQ(fs.thread_share, share);
+    ASSERT_EQ(fs.chunk_work.size(), 2u);
+    const double first = static_cast<double>(fs.chunk_work[0]) / static_cast<double>(fs.chunk_work[0] + fs.chunk_work[1]);
+    EXPECT_NEAR(first, share[0], 0.03) << "the first chunk's part of the pair work";
+  }
+}
+
+// Without fixed shares the measured ones are used: one entry per thread, summing to 1, none starved.
+TEST_P(EngineThreads, MeasuredThreadSharesAreUsed) {
+  Simulation two;
+  run_case(two, GetParam(), 2);
+  const ForceScratch& fs = two.system.force_scratch;
+  ASSERT_EQ(fs.thread_share.size(), 2u);
+  EXPECT_NEAR(fs.thread_share[0] + fs.thread_share[1], 1.0, 1e-12);
+  EXPECT_GE(std::min(fs.thread_share[0], fs.thread_share[1]), 0.1);
+  ASSERT_EQ(fs.thread_busy_ns.size(), 6u);
+  EXPECT_GT(fs.thread_busy_ns[0], 0);
+  EXPECT_GT(fs.thread_busy_ns[3], 0);
+}
+
 // The contact lanes (contact/lanes.hpp: the law evaluated for a batch of pairs in SIMD lanes) against the same law
 // one contact at a time, through a whole settle + shear with walls, images and recording steps.
 TEST_P(EngineThreads, ContactLanesGiveTheBitsOfTheOneContactPath) {
@@ -311,6 +346,46 @@ INSTANTIATE_TEST_SUITE_P(Laws, EngineThreads, ::testing::Values(Case::HertzBox, 
                          [](const ::testing::TestParamInfo<Case>& i) {
                            return std::string(i.param == Case::HertzBox ? "HertzBox" : "EepaSector");
                          });
+
+TEST(ThreadShares, SpeedsFromWorkOverTime) {
+  std::vector<double> share;
+  estimate_thread_shares({100, 300}, {1000, 1000}, share);  // thread 1 did three times the work in the same time
+  ASSERT_EQ(share.size(), 2u);
+  EXPECT_DOUBLE_EQ(share[0], 0.25);
+  EXPECT_DOUBLE_EQ(share[1], 0.75);
+  estimate_thread_shares({100, 100}, {1000, 2000}, share);  // thread 1 half as fast
+  EXPECT_DOUBLE_EQ(share[0], 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(share[1], 1.0 / 3.0);
+}
+
+TEST(ThreadShares, APreemptedThreadIsNotStarved) {
+  std::vector<double> share;
+  estimate_thread_shares({100, 100}, {1000, 1000000000}, share);
+  ASSERT_EQ(share.size(), 2u);
+  EXPECT_GT(share[1], 0.1);
+  EXPECT_NEAR(share[0] + share[1], 1.0, 1e-12);
+}
+
+TEST(ThreadShares, NoMeasurementKeepsTheShares) {
+  std::vector<double> share{0.4, 0.6};
+  estimate_thread_shares({100, 0}, {1000, 1000}, share);  // a thread without work
+  EXPECT_EQ(share, (std::vector<double>{0.4, 0.6}));
+  estimate_thread_shares({100, 100}, {1000, 0}, share);   // or without time
+  EXPECT_EQ(share, (std::vector<double>{0.4, 0.6}));
+  estimate_thread_shares({100, 100}, {1000}, share);      // sizes differ
+  EXPECT_EQ(share, (std::vector<double>{0.4, 0.6}));
+}
+
+TEST(ThreadShares, RangesFollowTheShares) {
+  const std::vector<double> share{0.25, 0.75};
+  EXPECT_EQ(thread_range_begin(100, share, 0, 2), 0u);
+  EXPECT_EQ(thread_range_begin(100, share, 1, 2), 25u);
+  EXPECT_EQ(thread_range_begin(100, share, 2, 2), 100u);
+  // shares for another thread count: equal parts
+  EXPECT_EQ(thread_range_begin(99, share, 1, 3), 33u);
+  EXPECT_EQ(thread_range_begin(99, share, 2, 3), 66u);
+  EXPECT_EQ(thread_range_begin(99, share, 3, 3), 99u);
+}
 
 TEST(EngineThreadsConfig, ZeroThreadsIsAnError) {
   Simulation sim;

@@ -5,6 +5,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -745,12 +746,29 @@ inline void make_pair_chunks(System& s, int T) {
     for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];
     cum[i + 1] = cum[i] + w;
   }
+  // Shares by speed: the work done in the last chunks' time since they were made (the same steps for every
+  // thread); without such a measurement the last shares, and equal shares for a new thread count.
+  if (fs.fixed_thread_share.size() == tn) {
+    fs.thread_share = fs.fixed_thread_share;
+  } else if (fs.chunk_work.size() == tn && fs.busy_at_chunking.size() == tn && fs.thread_busy_ns.size() == 3 * tn) {
+    std::vector<std::int64_t> busy(tn);
+    for (std::size_t t = 0; t < tn; ++t) busy[t] = fs.thread_busy_ns[3 * t] - fs.busy_at_chunking[t];
+    estimate_thread_shares(fs.chunk_work, busy, fs.thread_share);
+  }
+  if (fs.thread_share.size() != tn) fs.thread_share.assign(tn, 1.0 / static_cast<double>(tn));
+  double before = 0.0;
   for (std::size_t c = 1; c < tn; ++c) {
-    const std::int64_t target = cum[n] * static_cast<std::int64_t>(c) / static_cast<std::int64_t>(tn);
+    before += fs.thread_share[c - 1];
+    const auto target = static_cast<std::int64_t>(std::llround(before * static_cast<double>(cum[n])));
     // first particle whose work starts at or after the target
     fs.pair_chunk[c] = static_cast<std::size_t>(std::lower_bound(cum.begin(), cum.end() - 1, target) - cum.begin());
     fs.pair_chunk[c] = std::max(fs.pair_chunk[c], fs.pair_chunk[c - 1]);
   }
+  fs.chunk_work.resize(tn);
+  for (std::size_t c = 0; c < tn; ++c) fs.chunk_work[c] = cum[fs.pair_chunk[c + 1]] - cum[fs.pair_chunk[c]];
+  fs.thread_busy_ns.resize(3 * tn, 0);
+  fs.busy_at_chunking.resize(tn);
+  for (std::size_t c = 0; c < tn; ++c) fs.busy_at_chunking[c] = fs.thread_busy_ns[3 * c];
 }
 
 // Thread chunks of the wall contacts: equal runs, each boundary moved forward to the next particle (all contacts of
@@ -763,7 +781,7 @@ inline void make_wall_chunks(System& s, int T) {
   fs.wall_chunk.assign(tn + 1, nw);
   fs.wall_chunk[0] = 0;
   for (std::size_t c = 1; c < tn; ++c) {
-    std::size_t b = std::max(nw * c / tn, fs.wall_chunk[c - 1]);
+    std::size_t b = std::max(thread_range_begin(nw, fs.thread_share, c, tn), fs.wall_chunk[c - 1]);
     while (b > 0 && b < nw && WL.particle[b] == WL.particle[b - 1]) ++b;
     fs.wall_chunk[c] = b;
   }
@@ -811,27 +829,39 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     rec.wall_tangential_force_N.assign(WL.size(), 0.0);
     rec.wall_overlap_m.assign(WL.size(), 0.0);
   }
+  using Clock = std::chrono::steady_clock;
+  const auto ns_since = [](Clock::time_point a) {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - a).count();
+  };
+  const auto force_start = Clock::now();
   const int T = s.threads;
   // One thread: the direct loop (the buffered one costs 13 % more on one thread: bench/README.md, "Threads"),
   // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
   if (!s.pairs.incoming_valid()) s.pairs.build_incoming();  // PairList::owner (pass 1); the transpose (threads)
   if (T <= 1) {
     s.force_scratch.generation = ~std::uint64_t{0};  // the slots are not maintained by the serial loop
+    s.force_scratch.chunk_work.clear();              // no thread times to measure the chunks by
     if (s.force_scratch.batches.empty()) s.force_scratch.batches.resize(1);
     detail::pair_range<Law, kRecord, false>(s, t, s.force_scratch.batches[0], 0, n);
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
   } else {
     ForceScratch& fs = s.force_scratch;
     // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.
-    detail::make_wall_chunks(s, T);
     if (fs.generation != L.generation || fs.mixed_threads != T || fs.pair_chunk.size() != static_cast<std::size_t>(T) + 1 ||
         fs.pair_chunk.back() != n) {
       detail::make_pair_chunks(s, T);
-      fs.pair_force_N.assign(L.size(), Vec3::Zero());
-      fs.pair_torque_Nm.assign(L.size(), Vec3::Zero());
       fs.generation = L.generation;
       detail::mark_mixed(s, T);
+      // Only a mixed particle's incoming slots are written (pass 3) and read (gather): zero those, not all.
+      fs.pair_force_N.resize(L.size());
+      fs.pair_torque_Nm.resize(L.size());
+      for (const std::int32_t p : fs.mixed_particles)
+        for (std::int32_t q = L.in_first[static_cast<std::size_t>(p)]; q < L.in_first[static_cast<std::size_t>(p) + 1]; ++q) {
+          fs.pair_force_N[static_cast<std::size_t>(q)] = Vec3::Zero();
+          fs.pair_torque_Nm[static_cast<std::size_t>(q)] = Vec3::Zero();
+        }
     }
+    detail::make_wall_chunks(s, T);  // every step: the wall list may change without the pair list
     fs.own_force_N.resize(n);
     fs.own_torque_Nm.resize(n);
     for (const std::int32_t p : fs.mixed_particles) {  // pass 3 adds a mixed owner's sums to these
@@ -842,19 +872,28 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
     if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
+    fs.thread_busy_ns.resize(3 * static_cast<std::size_t>(T), 0);
 #pragma omp parallel num_threads(T)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
       const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
+      std::int64_t* busy_ns = &fs.thread_busy_ns[3 * tid];
+      auto phase_start = Clock::now();
       detail::pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
+      busy_ns[0] += ns_since(phase_start);
 #pragma omp barrier
+      phase_start = Clock::now();
       const std::size_t nm = fs.mixed_particles.size();
-      detail::gather_pairs(s, nm * tid / nt, nm * (tid + 1) / nt);
+      detail::gather_pairs(s, thread_range_begin(nm, fs.thread_share, tid, nt),
+                           thread_range_begin(nm, fs.thread_share, tid + 1, nt));
+      busy_ns[1] += ns_since(phase_start);
       // Wall contacts after all pairs of their particle (the serial order); chunks own whole particles.
 #pragma omp barrier
+      phase_start = Clock::now();
       detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi]);
+      busy_ns[2] += ns_since(phase_start);
     }
     // The walls' reactions in contact order, as the serial loop sums them.
     for (std::size_t c = 0; c < WL.size(); ++c) {
@@ -865,6 +904,7 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     }
   }
   if constexpr (kRecord) s.record_valid = true;
+  s.force_scratch.force_ns += ns_since(force_start);
 }
 
 }  // namespace rstdem::dem

@@ -4,6 +4,7 @@
 // settle, then shear (bottom 2 d frozen, top 2 d layer at 0.2 m/s in x, free in z).
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "rstdem/dem/simulation.hpp"
 
@@ -29,6 +30,10 @@ struct ShearBoxPhase {
   double kinetic_energy_J = 0.0;
   double cpu_time_s = 0.0;             ///< process CPU time (less sensitive to other load than wall time)
   double mixed_fraction = 0.0;         ///< threads > 1: share of particles summed through the slots (force_loop.hpp)
+  double force_time_s = 0.0;           ///< wall-clock time in the force evaluations
+  double rebuild_parallel_time_s = 0.0;  ///< threads > 1: the rebuilds' time in parallel regions
+  /// threads > 1: [3 t + k] thread t's busy time in the pair passes (k = 0), the gather (1), the walls (2)
+  std::vector<double> thread_busy_s;
 };
 
 struct ShearBoxResult {

@@ -142,6 +142,18 @@ struct PairList {
   }
 };
 
+/// Start of thread t's part of n items when thread k takes the fraction share[k] (summing to 1); equal parts when
+/// `share` does not have nt entries. Thread nt - 1 ends at n.
+std::size_t thread_range_begin(std::size_t n, const std::vector<double>& share, std::size_t t, std::size_t nt);
+
+/// Work shares for the next chunking from the last one: thread k did work[k] units in busy_ns[k], so its speed is
+/// work[k] / busy_ns[k] and its share that speed over the sum. The cores of a VM or of a hybrid CPU differ in
+/// speed (bench/README.md, "Unequal cores"): equal parts leave the fast one waiting at every barrier. Each share is
+/// raised to at least 1 / (4 nt) before normalising, so one preempted interval cannot starve a thread. Leaves
+/// `share` as it is when a thread has no work or no time measured.
+void estimate_thread_shares(const std::vector<std::int64_t>& work, const std::vector<std::int64_t>& busy_ns,
+                            std::vector<double>& share);
+
 /// Per-pair / per-contact buffers of the threaded force loop (force_loop.hpp); not part of the state.
 struct ForceScratch {
   /// [slot]: what a pair adds to its j (-force, +torque, j's frame), slots in PairList::in_slot order. Zero for
@@ -159,6 +171,17 @@ struct ForceScratch {
   std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
   int mixed_threads = 0;
   std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
+  /// Diagnostics for benchmarks (threads > 1): [3 t + k] ns thread t spent in the pair passes (k = 0), the
+  /// mixed particles' gather (1) and the wall contacts (2); the rest of `force_ns` is waiting and serial work.
+  std::vector<std::int64_t> thread_busy_ns;
+  /// [t]: thread t's share of the pair work, of the integration and of the list build's candidate search, from
+  /// the measured speeds (estimate_thread_shares). Decides who computes what, never the bits.
+  std::vector<double> thread_share;
+  /// When it has one entry per thread: used instead of the measured shares (tests: any split gives the same bits).
+  std::vector<double> fixed_thread_share;
+  std::vector<std::int64_t> chunk_work;        ///< [t]: the pair work (make_pair_chunks' units) in t's chunk
+  std::vector<std::int64_t> busy_at_chunking;  ///< [t]: thread_busy_ns[3 t] when the chunks were made
+  std::int64_t force_ns = 0;  ///< wall-clock ns in compute_forces, threaded or not
 };
 
 /// Particle-wall candidates, sorted by particle index.
@@ -243,6 +266,7 @@ public:
   void read_state(hid_t group);
 
   std::int64_t rebuild_wall_time_ns = 0;  ///< diagnostics for benchmarks
+  std::int64_t rebuild_parallel_ns = 0;   ///< the part of rebuild_wall_time_ns in parallel regions (threads > 1)
 
 private:
   void update_images_();

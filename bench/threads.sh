@@ -1,0 +1,50 @@
+#!/bin/bash
+# Two threads against one, on a machine whose cores may differ in speed (a VM's vCPUs, a hybrid CPU). Settles the
+# shear box once, then runs its shear phase ROUNDS times in turn: one thread pinned to each CPU (taskset), one
+# thread unpinned (the issue's plain `--threads 1`) and `--threads 2`. Prints the medians and the two-thread ratio
+# against each, and against the sum of the two pinned one-thread speeds: what two threads could reach at best
+# here if nothing were shared or waited for.
+# Usage: bench/threads.sh [ROUNDS=5] [RSTDEM=build/pipeline/rstdem] [SHEAR_STEPS=3000]
+set -euo pipefail
+rounds=${1:-5}
+here=$(cd "$(dirname "$0")" && pwd)
+rstdem=${2:-$here/../build/pipeline/rstdem}
+steps=${3:-3000}
+cpus=$(nproc)
+if [ "$cpus" -lt 2 ]; then echo "bench/threads.sh: needs 2 CPUs, this machine has $cpus" >&2; exit 2; fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+"$rstdem" bench shear-box --settle-steps 10000 --shear-steps 100 --save-settled "$work/settled.h5" > /dev/null
+run() {  # label, then the command prefix
+  local label=$1; shift
+  "$@" "$rstdem" bench shear-box --from-settled "$work/settled.h5" --shear-steps "$steps" $threads_opt |
+    sed -n "s/^phase shear: \([0-9.e+]*\) particle-steps.*KE = \(.*\)$/$label \1 \2/p" | tee -a "$work/log"
+}
+for r in $(seq "$rounds"); do
+  threads_opt="--threads 1"
+  run cpu0 taskset -c 0
+  run cpu1 taskset -c 1
+  run unpinned env
+  threads_opt="--threads 2"
+  run threads2 env
+done
+echo "uptime: $(uptime)"
+python3 - "$work/log" <<'PY'
+import statistics, sys
+rates, energies = {}, set()
+for line in open(sys.argv[1]):
+    label, rate, ke = line.split(None, 2)
+    rates.setdefault(label, []).append(float(rate))
+    energies.add(ke.strip())
+med = {k: statistics.median(v) for k, v in rates.items()}
+for k in ('cpu0', 'cpu1', 'unpinned', 'threads2'):
+    v = rates[k]
+    print(f'{k:9s} median {med[k]:.3e} particle-steps/s ({len(v)} runs, min {min(v):.3e} max {max(v):.3e})')
+two = med['threads2']
+fast, slow = max(med['cpu0'], med['cpu1']), min(med['cpu0'], med['cpu1'])
+print(f'two threads / one thread unpinned: {two / med["unpinned"]:.2f}x')
+print(f'two threads / one thread on the faster CPU: {two / fast:.2f}x; on the slower CPU: {two / slow:.2f}x')
+print(f'two threads / (sum of the pinned one-thread speeds, {fast + slow:.3e}): {100 * two / (fast + slow):.0f} %')
+print(f'the CPUs differ by {fast / slow:.2f}x; on equal cores that efficiency is {2 * two / (fast + slow):.2f}x one thread')
+print('same kinetic energy in every run (bit-identical results):', 'yes' if len(energies) == 1 else f'NO: {energies}')
+PY
