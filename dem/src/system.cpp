@@ -204,6 +204,14 @@ std::pair<std::size_t, std::size_t> this_thread_range(std::size_t n, const std::
   const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
   return {thread_range_begin(n, share, tid, nt), thread_range_begin(n, share, tid + 1, nt)};
 }
+// The calling thread's particles in the integration and the rebuild: those of its pair chunk (their forces and
+// contacts were last written on its core: a split by particle count moved 4 % of the particles' cache lines
+// between the cores every step), else by shares.
+std::pair<std::size_t, std::size_t> this_thread_particles(const ForceScratch& fs, std::size_t n) {
+  const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+  if (fs.pair_chunk.size() == nt + 1 && fs.pair_chunk.back() == n) return {fs.pair_chunk[tid], fs.pair_chunk[tid + 1]};
+  return this_thread_range(n, fs.thread_share);
+}
 }  // namespace
 
 void estimate_thread_shares(const std::vector<std::int64_t>& work, const std::vector<std::int64_t>& busy_ns,
@@ -243,12 +251,11 @@ void System::kick_drift() {
   double max_d2 = 0.0;
   // Per-particle updates: the same bits with any thread count (max is exact). Small systems stay serial (a
   // fork/join costs more than the loop).
-  // The threads' parts follow their measured speeds (thread_share), like the force loop's chunks.
+  // The threads' parts are their pair chunks (this_thread_particles).
   const int T = n >= kParallelIntegrationMin ? threads : 1;
-  const std::vector<double>& share = force_scratch.thread_share;
 #pragma omp parallel num_threads(T) if (T > 1) reduction(max : max_d2)
   {
-  const auto [i0, i1] = this_thread_range(n, share);
+  const auto [i0, i1] = this_thread_particles(force_scratch, n);
   for (std::size_t i = i0; i < i1; ++i) {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
@@ -340,10 +347,9 @@ void System::kick() {
   const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
   const std::uint8_t* __restrict flags = p.flags.data();
   const int T = n >= kParallelIntegrationMin ? threads : 1;
-  const std::vector<double>& share = force_scratch.thread_share;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
-  const auto [i0, i1] = this_thread_range(n, share);
+  const auto [i0, i1] = this_thread_particles(force_scratch, n);
   for (std::size_t i = i0; i < i1; ++i) {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
@@ -492,7 +498,7 @@ void System::rebuild_neighbours() {
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
-  const auto [i0, i1] = this_thread_range(old_n, force_scratch.thread_share);
+  const auto [i0, i1] = this_thread_particles(force_scratch, old_n);
   std::size_t touching = 0;
   if (i1 > i0)
     for (std::int32_t k = pairs.first[i0]; k < pairs.first[i1]; ++k) touching += pairs.touching[static_cast<std::size_t>(k)];
@@ -624,7 +630,7 @@ void System::rebuild_neighbours() {
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
-  const auto [i0, i1] = this_thread_range(n, force_scratch.thread_share);
+  const auto [i0, i1] = this_thread_particles(force_scratch, n);
   part_begin[tid] = i0;
   std::vector<std::int32_t>& out_j = tid == 0 ? np.j : part_j[tid - 1];
   std::vector<std::uint8_t>& out_image = tid == 0 ? np.image : part_image[tid - 1];
@@ -703,8 +709,10 @@ void System::rebuild_neighbours() {
   std::vector<std::int32_t>& ridx = scratch_j_;
   group(rec_owner, rstart, ridx);
   const auto carry_start = std::chrono::steady_clock::now();
-#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+  const auto [i0, i1] = this_thread_particles(force_scratch, n);
+  for (std::size_t i = i0; i < i1; ++i) {
     for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
       np.history[static_cast<std::size_t>(k)] = ContactHistory{};
       np.touching[static_cast<std::size_t>(k)] = 0;
@@ -721,6 +729,7 @@ void System::rebuild_neighbours() {
       }
     }
   }
+  }  // omp parallel
   if (T > 1)
     rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
         (candidates_end - candidates_start) + (std::chrono::steady_clock::now() - carry_start)).count();
