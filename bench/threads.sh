@@ -1,9 +1,10 @@
 #!/bin/bash
 # Two threads against one, on a machine whose cores may differ in speed (a VM's vCPUs, a hybrid CPU). Settles the
 # shear box once, then runs its shear phase ROUNDS times in turn: one thread pinned to each CPU (taskset), one
-# thread unpinned (the issue's plain `--threads 1`) and `--threads 2`. Prints the medians and the two-thread ratio
-# against each, and against the sum of the two pinned one-thread speeds: what two threads could reach at best
-# here if nothing were shared or waited for.
+# thread unpinned (the issue's plain `--threads 1`), `--threads 2`, and two independent one-thread runs at once,
+# pinned to CPU 0 and 1. Prints the medians and the two-thread ratio against each one-thread figure, and against
+# two ceilings: the sum of the pinned one-thread speeds (each CPU alone) and the sum of the side-by-side pair (both
+# CPUs busy at once, as two threads keep them: a host that slows one vCPU while the other runs shows here).
 # Usage: bench/threads.sh [ROUNDS=5] [RSTDEM=build/pipeline/rstdem] [SHEAR_STEPS=3000]
 set -euo pipefail
 rounds=${1:-5}
@@ -27,6 +28,8 @@ for r in $(seq "$rounds"); do
   run unpinned env
   threads_opt="--threads 2"
   run threads2 env
+  threads_opt="--threads 1"
+  run pair0 taskset -c 0 & run pair1 taskset -c 1; wait
 done
 echo "uptime: $(uptime)"
 python3 - "$work/log" <<'PY'
@@ -37,7 +40,7 @@ for line in open(sys.argv[1]):
     rates.setdefault(label, []).append(float(rate))
     energies.add(ke.strip())
 med = {k: statistics.median(v) for k, v in rates.items()}
-for k in ('cpu0', 'cpu1', 'unpinned', 'threads2'):
+for k in ('cpu0', 'cpu1', 'unpinned', 'threads2', 'pair0', 'pair1'):
     v = rates[k]
     print(f'{k:9s} median {med[k]:.3e} particle-steps/s ({len(v)} runs, min {min(v):.3e} max {max(v):.3e})')
 two = med['threads2']
@@ -45,6 +48,12 @@ fast, slow = max(med['cpu0'], med['cpu1']), min(med['cpu0'], med['cpu1'])
 print(f'two threads / one thread unpinned: {two / med["unpinned"]:.2f}x')
 print(f'two threads / one thread on the faster CPU: {two / fast:.2f}x; on the slower CPU: {two / slow:.2f}x')
 print(f'two threads / (sum of the pinned one-thread speeds, {fast + slow:.3e}): {100 * two / (fast + slow):.0f} %')
-print(f'the CPUs differ by {fast / slow:.2f}x; on equal cores that efficiency is {2 * two / (fast + slow):.2f}x one thread')
+pairs = [a + b for a, b in zip(rates['pair0'], rates['pair1'])]
+side = statistics.median(pairs)
+print(f'two one-thread runs side by side: sum median {side:.3e} ({len(pairs)} pairs, min {min(pairs):.3e} max {max(pairs):.3e}),'
+      f' {100 * side / (fast + slow):.0f} % of the CPUs alone')
+print(f'two threads / (the side-by-side sum): {100 * two / side:.0f} %')
+print(f'the CPUs differ by {fast / slow:.2f}x; twice the efficiency against the CPUs alone: {2 * two / (fast + slow):.2f}x'
+      f' (what that efficiency gives on two equal, independent cores)')
 print('same kinetic energy in every run (bit-identical results):', 'yes' if len(energies) == 1 else f'NO: {energies}')
 PY
