@@ -205,8 +205,8 @@ std::pair<std::size_t, std::size_t> this_thread_range(std::size_t n, const std::
   return {thread_range_begin(n, share, tid, nt), thread_range_begin(n, share, tid + 1, nt)};
 }
 // The calling thread's particles in the integration and the rebuild: those of its pair chunk (their forces and
-// contacts were last written on its core: a split by particle count moved 4 % of the particles' cache lines
-// between the cores every step), else by shares.
+// contacts were last written on its core, except after a re-sort; a split by particle count moved 4 % of the
+// particles' cache lines between the cores every step), else by shares.
 std::pair<std::size_t, std::size_t> this_thread_particles(const ForceScratch& fs, std::size_t n) {
   const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
   if (fs.pair_chunk.size() == nt + 1 && fs.pair_chunk.back() == n) return {fs.pair_chunk[tid], fs.pair_chunk[tid + 1]};
@@ -491,8 +491,8 @@ void System::rebuild_neighbours() {
   std::vector<HistoryRecord>& recs = scratch_.recs;
   const std::size_t old_n = pairs.first.empty() ? 0 : pairs.first.size() - 1;
   const int T = std::max(1, threads);
-  // In the list's order, by thread ranges of owners: count, then each thread writes at its offset (serial, this
-  // was a fifth of the rebuild time with two threads). Sizes only grow: the records are overwritten, not cleared.
+  // In the list's order, by thread ranges of owners: count, then each thread writes at its offset (the serial
+  // order). Sizes only grow: the records are overwritten, not cleared.
   std::vector<std::size_t> rec_offset(static_cast<std::size_t>(T) + 1, 0);
   const auto collect_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
@@ -712,23 +712,21 @@ void System::rebuild_neighbours() {
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
-  for (std::size_t i = i0; i < i1; ++i) {
-    for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
-      np.history[static_cast<std::size_t>(k)] = ContactHistory{};
-      np.touching[static_cast<std::size_t>(k)] = 0;
-    }
-    if (rstart[i] == rstart[i + 1]) continue;
+  for (std::size_t i = i0; i < i1; ++i)
     for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
       const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
+      ContactHistory h{};
+      std::uint8_t touching = 0;
       for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
         const HistoryRecord& rec = recs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
         if (rec.partner != idj) continue;
-        np.history[static_cast<std::size_t>(k)] = rec.history;
-        np.touching[static_cast<std::size_t>(k)] = 1;
+        h = rec.history;
+        touching = 1;
         break;
       }
+      np.history[static_cast<std::size_t>(k)] = h;
+      np.touching[static_cast<std::size_t>(k)] = touching;
     }
-  }
   }  // omp parallel
   if (T > 1)
     rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(

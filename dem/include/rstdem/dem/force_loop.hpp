@@ -872,7 +872,6 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
     if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
-    fs.thread_busy_ns.resize(3 * static_cast<std::size_t>(T), 0);
 #pragma omp parallel num_threads(T)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
