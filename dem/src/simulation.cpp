@@ -69,7 +69,7 @@ void Simulation::prepare_() {
     // Forces of the initial state, so the first half kick sees them (LIGGGHTS Verlet::setup).
     system.rebuild_neighbours();
     system.clear_forces();
-    stepper_->forces(system, record_every_n_steps > 0);
+    stepper_->forces(system, record_every_n_steps > 0, false);
     system.forces_valid = true;
   }
   series.n_walls = system.walls.size();
@@ -80,8 +80,8 @@ void Simulation::one_step_() {
   s.kick_drift();
   if (s.needs_rebuild()) s.rebuild_neighbours();
   const std::int64_t next = s.step + 1;
-  stepper_->forces(s, record_every_n_steps > 0 && next % record_every_n_steps == 0);
-  s.kick();
+  // The half kick fused into the force evaluation: each thread kicks its chunk when its forces are final.
+  stepper_->forces(s, record_every_n_steps > 0 && next % record_every_n_steps == 0, true);
   s.finish_step();
   if (series.every_n_steps > 0 && s.step % series.every_n_steps == 0) series.sample(s);
 }

@@ -336,21 +336,31 @@ void System::clear_forces() {
 }
 
 void System::kick() {
-  const double h = 0.5 * settings.dt_s;
-  Particles& p = particles;
-  const std::size_t n = p.size();
-  double* __restrict v = p.velocity_m_s.data()->data();
-  double* __restrict w = p.angular_velocity_rad_s.data()->data();
-  const double* __restrict f = p.force_N.data()->data();
-  const double* __restrict t = p.torque_Nm.data()->data();
-  const double* __restrict inv_m = p.inv_mass_1_kg.data();
-  const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
-  const std::uint8_t* __restrict flags = p.flags.data();
+  const std::size_t n = particles.size();
   const int T = n >= kParallelIntegrationMin ? threads : 1;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
-  for (std::size_t i = i0; i < i1; ++i) {
+  kick_range(i0, i1);
+  }  // omp parallel
+}
+
+namespace {
+// The second half kick of particle i (System::kick).
+struct HalfKick {
+  double h;
+  double* __restrict v;
+  double* __restrict w;
+  const double* __restrict f;
+  const double* __restrict t;
+  const double* __restrict inv_m;
+  const double* __restrict inv_i;
+  const std::uint8_t* __restrict flags;
+  HalfKick(double dt_s, Particles& p)
+      : h(0.5 * dt_s), v(p.velocity_m_s.data()->data()), w(p.angular_velocity_rad_s.data()->data()),
+        f(p.force_N.data()->data()), t(p.torque_Nm.data()->data()), inv_m(p.inv_mass_1_kg.data()),
+        inv_i(p.inv_inertia_1_kgm2.data()), flags(p.flags.data()) {}
+  void operator()(std::size_t i) const {
     const std::uint8_t fl = flags[i];
     const double hm = h * inv_m[i], hi = h * inv_i[i];
     for (int a = 0; a < 3; ++a) {
@@ -359,7 +369,23 @@ void System::kick() {
       if (!(fl & kHoldOmega)) w[c] += hi * t[c];
     }
   }
-  }  // omp parallel
+};
+}  // namespace
+
+void System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed) {
+  const HalfKick kick_one(settings.dt_s, particles);
+  if (!skip_mixed) {
+    for (std::size_t i = i0; i < i1; ++i) kick_one(i);
+    return;
+  }
+  const std::uint8_t* __restrict is_mixed = force_scratch.mixed.data();
+  for (std::size_t i = i0; i < i1; ++i)
+    if (!is_mixed[i]) kick_one(i);
+}
+
+void System::kick_particles(const std::int32_t* first, const std::int32_t* last) {
+  const HalfKick kick_one(settings.dt_s, particles);
+  for (; first != last; ++first) kick_one(static_cast<std::size_t>(*first));
 }
 
 void System::finish_step() {

@@ -53,14 +53,18 @@ int cmd_bench(int argc, char** argv) {
       std::printf("threads, phase %s: %.1f %% of the particles mixed (summed through the thread slots)\n", name, 100.0 * p.mixed_fraction);
     // Where the time goes: forces (busy per thread, the rest waiting or serial), rebuilds, and the rest
     // (integration, walls, sampling).
-    std::printf("time, phase %s: forces %.3f s, rebuilds %.3f s (%.3f s of it in parallel regions), other %.3f s\n", name,
-                p.force_time_s, p.rebuild_time_s, p.rebuild_parallel_time_s,
+    std::printf("time, phase %s: forces and second half kick %.3f s, rebuilds %.3f s (%.3f s of it in parallel regions), other %.3f s\n",
+                name, p.force_time_s, p.rebuild_time_s, p.rebuild_parallel_time_s,
                 p.wall_time_s - p.force_time_s - p.rebuild_time_s);
-    for (std::size_t t = 0; 3 * t + 2 < p.thread_busy_s.size(); ++t)
-      std::printf("time, phase %s, thread %zu: pair passes %.3f s, gather %.3f s, walls %.3f s (busy %.1f %% of the forces)\n",
-                  name, t, p.thread_busy_s[3 * t], p.thread_busy_s[3 * t + 1], p.thread_busy_s[3 * t + 2],
-                  100.0 * (p.thread_busy_s[3 * t] + p.thread_busy_s[3 * t + 1] + p.thread_busy_s[3 * t + 2]) /
-                      std::max(p.force_time_s, 1e-12));
+    constexpr std::size_t K = dem::ForceScratch::kBusyPhases;
+    for (std::size_t t = 0; K * (t + 1) <= p.thread_busy_s.size(); ++t) {
+      const double* b = &p.thread_busy_s[K * t];
+      std::printf("time, phase %s, thread %zu: pair passes %.3f s, walls %.3f s, kick %.3f s, then the mixed particles %.3f s "
+                  "(busy %.1f %% of the forces)\n",
+                  name, t, b[dem::ForceScratch::kBusyPairs], b[dem::ForceScratch::kBusyWalls], b[dem::ForceScratch::kBusyKick],
+                  b[dem::ForceScratch::kBusyMixed],
+                  100.0 * (b[0] + b[1] + b[2] + b[3]) / std::max(p.force_time_s, 1e-12));
+    }
   };
   phase("settle", r.settle);
   phase("shear", r.shear);

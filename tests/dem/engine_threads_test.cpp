@@ -256,7 +256,81 @@ TEST_P(EngineThreads, UnevenThreadSharesGiveTheBitsOfOne) {
     ASSERT_EQ(fs.chunk_work.size(), 2u);
     const double first = static_cast<double>(fs.chunk_work[0]) / static_cast<double>(fs.chunk_work[0] + fs.chunk_work[1]);
     EXPECT_NEAR(first, share[0], 0.03) << "the first chunk's part of the pair work";
+    // A particle's wall contacts go to the thread of its pair chunk (its force is finished, and kicked, there).
+    const WallList& WL = two.system.wall_contacts;
+    ASSERT_EQ(fs.wall_chunk.size(), 3u);
+    EXPECT_EQ(fs.wall_chunk[0], 0u);
+    EXPECT_EQ(fs.wall_chunk[2], WL.size());
+    ASSERT_GT(WL.size(), 0u);
+    for (std::size_t t = 0; t < 2; ++t)
+      for (std::size_t c = fs.wall_chunk[t]; c < fs.wall_chunk[t + 1]; ++c) {
+        const auto i = static_cast<std::size_t>(WL.particle[c]);
+        ASSERT_TRUE(i >= fs.pair_chunk[t] && i < fs.pair_chunk[t + 1]) << "wall contact " << c << " of particle " << i;
+      }
+    // The mixed particles after the barrier by the shares; their own sums zeroed by the gather for the next step.
+    const std::size_t nm = fs.mixed_particles.size();
+    ASSERT_EQ(fs.mixed_chunk.size(), 3u);
+    EXPECT_EQ(fs.mixed_chunk[1], thread_range_begin(nm, share, 1, 2));
+    EXPECT_EQ(fs.mixed_chunk[2], nm);
+    for (const std::int32_t p : fs.mixed_particles) {
+      ASSERT_EQ(fs.own_force_N[static_cast<std::size_t>(p)], Vec3::Zero()) << "mixed particle " << p;
+      ASSERT_EQ(fs.own_torque_Nm[static_cast<std::size_t>(p)], Vec3::Zero()) << "mixed particle " << p;
+    }
   }
+}
+
+// A particle without own entries whose pairs all belong to another thread's chunk is mixed: its own chunk's thread
+// adds its walls and kicks it, so the other thread must not write it directly. Particles 0-3, chunks [0, 2) and
+// [2, 4); pairs (0, 3) and (1, 2), both owned in chunk 0; particles 2 and 3 own nothing.
+TEST(ThreadChunks, AParticleFedOnlyByAnotherChunkIsMixed) {
+  System s;
+  for (std::int64_t id = 0; id < 4; ++id) s.particles.id.push_back(id);
+  s.pairs.first = {0, 1, 2, 2, 2};
+  s.pairs.j = {3, 2};
+  s.force_scratch.pair_chunk = {0, 2, 4};
+  s.force_scratch.thread_share = {0.5, 0.5};
+  detail::mark_mixed(s, 2);
+  const ForceScratch& fs = s.force_scratch;
+  EXPECT_EQ(fs.mixed, (std::vector<std::uint8_t>{0, 0, 1, 1}));
+  EXPECT_EQ(fs.mixed_particles, (std::vector<std::int32_t>{2, 3}));
+  EXPECT_EQ(fs.mixed_chunk, (std::vector<std::size_t>{0, 1, 2}));
+  // An isolated particle (no pairs at all) is not mixed: only its own chunk touches it.
+  s.pairs.first = {0, 1, 1, 1, 1};
+  s.pairs.j = {1};
+  detail::mark_mixed(s, 2);
+  EXPECT_EQ(s.force_scratch.mixed, (std::vector<std::uint8_t>{0, 0, 0, 0}));
+}
+
+// The threaded kick helpers give kick()'s bits for any split: by range (skipping the mixed ones) plus the list.
+TEST(ThreadChunks, SplitHalfKicksGiveTheBitsOfKick) {
+  Simulation a, b;
+  build(a, Case::HertzBox);
+  build(b, Case::HertzBox);
+  for (Simulation* sim : {&a, &b}) {
+    System& s = sim->system;
+    for (std::size_t i = 0; i < s.particles.size(); ++i) {  // forces that differ per particle and component
+      s.particles.force_N[i] = Vec3(1e-3 * static_cast<double>(i % 7) - 2e-3, 3e-4, -1e-3 * static_cast<double>(i % 5));
+      s.particles.torque_Nm[i] = Vec3(1e-9, -2e-9 * static_cast<double>(i % 3), 5e-10);
+    }
+    s.force_scratch.mixed.assign(s.particles.size(), 0);
+    s.force_scratch.mixed_particles.clear();
+    for (std::size_t i = 0; i < s.particles.size(); i += 5) {
+      s.force_scratch.mixed[i] = 1;
+      s.force_scratch.mixed_particles.push_back(static_cast<std::int32_t>(i));
+    }
+  }
+  const std::vector<Vec3> before = a.system.particles.velocity_m_s;
+  a.system.kick();
+  System& s = b.system;
+  const std::size_t n = s.particles.size(), half = n / 3;
+  s.kick_range(0, half, true);
+  s.kick_range(half, n, true);
+  s.kick_particles(s.force_scratch.mixed_particles.data(), s.force_scratch.mixed_particles.data() + s.force_scratch.mixed_particles.size());
+  expect_same(a.system.particles.velocity_m_s, s.particles.velocity_m_s, "velocity");
+  expect_same(a.system.particles.angular_velocity_rad_s, s.particles.angular_velocity_rad_s, "angular velocity");
+  std::size_t kicked = 0;
+  for (std::size_t i = 0; i < n; ++i) kicked += a.system.particles.velocity_m_s[i] != before[i];
+  EXPECT_GT(kicked, n / 2) << "the kick changed the velocities";
 }
 
 // Without fixed shares the measured ones are used: one entry per thread, summing to 1, none starved.
@@ -267,9 +341,12 @@ TEST_P(EngineThreads, MeasuredThreadSharesAreUsed) {
   ASSERT_EQ(fs.thread_share.size(), 2u);
   EXPECT_NEAR(fs.thread_share[0] + fs.thread_share[1], 1.0, 1e-12);
   EXPECT_GE(std::min(fs.thread_share[0], fs.thread_share[1]), 0.1);
-  ASSERT_EQ(fs.thread_busy_ns.size(), 6u);
-  EXPECT_GT(fs.thread_busy_ns[0], 0);
-  EXPECT_GT(fs.thread_busy_ns[3], 0);
+  constexpr std::size_t K = ForceScratch::kBusyPhases;
+  ASSERT_EQ(fs.thread_busy_ns.size(), 2 * K);
+  EXPECT_GT(fs.thread_busy_ns[ForceScratch::kBusyPairs], 0);
+  EXPECT_GT(fs.thread_busy_ns[K + ForceScratch::kBusyPairs], 0);
+  EXPECT_GT(fs.thread_busy_ns[ForceScratch::kBusyKick] + fs.thread_busy_ns[K + ForceScratch::kBusyKick], 0)
+      << "the half kick runs in the threaded force loop";
 }
 
 // The contact lanes (contact/lanes.hpp: the law evaluated for a batch of pairs in SIMD lanes) against the same law

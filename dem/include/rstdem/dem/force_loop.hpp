@@ -603,16 +603,17 @@ void pair_range(System& s, const LawTables<Law>& t, PairBatch& B, std::size_t i0
 // owners with a smaller index (ascending k), then the particle's own sum, then halves from owners with a larger index.
 // Slots of pairs out of contact hold +0: x - (+0) == x for every x, and a torque sum that starts at +0 (kick_drift,
 // clear_forces) can never be -0, so adding +0 leaves it unchanged too: the same bits as skipping the pair.
+// Each own sum is zeroed once read, ready for the next step's pass 3 (whichever thread gathers it).
 inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
   const PairList& L = s.pairs;
-  const ForceScratch& fs = s.force_scratch;
+  ForceScratch& fs = s.force_scratch;
   const std::int32_t* __restrict first = L.first.data();
   const std::int32_t* __restrict in_first = L.in_first.data();
   const std::int32_t* __restrict in_split = L.in_split.data();
   const Vec3* __restrict pf_j = fs.pair_force_N.data();
   const Vec3* __restrict pt_j = fs.pair_torque_Nm.data();
-  const Vec3* __restrict own_f = fs.own_force_N.data();
-  const Vec3* __restrict own_t = fs.own_torque_Nm.data();
+  Vec3* __restrict own_f = fs.own_force_N.data();
+  Vec3* __restrict own_t = fs.own_torque_Nm.data();
   Vec3* __restrict f = s.particles.force_N.data();
   Vec3* __restrict tq = s.particles.torque_Nm.data();
   const std::int32_t* __restrict mixed_particles = fs.mixed_particles.data();
@@ -629,6 +630,8 @@ inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
     if (first[p] != first[p + 1]) {
       fp += own_f[p];
       tp += own_t[p];
+      own_f[p] = Vec3::Zero();
+      own_t[p] = Vec3::Zero();
     }
     add(in_split[p], in_first[p + 1]);
     f[p] = fp;
@@ -639,8 +642,10 @@ inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
 // Particle-wall contacts [c0, c1) (the wall is body j with infinite radius and mass). The particle side goes
 // into f/tq (a chunk holds all contacts of its particles); the reaction on the wall into f/tq of the wall
 // (serial) or into the per-contact buffers, summed per wall in contact order afterwards (threads).
+// `mixed`: -1 every contact, 0 (1) only those of unmixed (mixed) particles (ForceScratch::mixed), so that a thread
+// can add its unmixed particles' wall forces before the barrier that the mixed ones wait for.
 template <class Law, bool kRecord, bool kBuffered>
-[[gnu::flatten]] void wall_range(System& s, const LawTables<Law>& t, std::size_t c0, std::size_t c1) {
+[[gnu::flatten]] void wall_range(System& s, const LawTables<Law>& t, std::size_t c0, std::size_t c1, int mixed = -1) {
   using contact::PairForce;
   using contact::PairKinematics;
   Particles& P = s.particles;
@@ -658,9 +663,11 @@ template <class Law, bool kRecord, bool kBuffered>
   const int MW = t.n_wall_materials;
   PairKinematics k;
   k.dt_s = s.settings.dt_s;
+  const std::uint8_t* __restrict is_mixed = mixed < 0 ? nullptr : fs.mixed.data();
   for (std::size_t c = c0; c < c1; ++c) {
-    if constexpr (kBuffered) fs.wall_used[c] = 0;
     const auto i = static_cast<std::size_t>(WL.particle[c]);
+    if (is_mixed && is_mixed[i] != mixed) continue;
+    if constexpr (kBuffered) fs.wall_used[c] = 0;
     Wall& wall = s.walls[static_cast<std::size_t>(WL.wall[c])];
     const typename Law::Params& prm = t.particle_wall[static_cast<std::size_t>(mat[i] * MW + wall.material)];
     const double ri = rad[i];
@@ -727,6 +734,31 @@ template <class Law, bool kRecord, bool kBuffered>
   }
 }
 
+// The wall contacts of the mixed particles mixed_particles[m0, m1), after their gather (both lists ascending).
+template <class Law, bool kRecord>
+void mixed_walls(System& s, const LawTables<Law>& t, std::size_t m0, std::size_t m1) {
+  const std::vector<std::int32_t>& owner = s.wall_contacts.particle;
+  const std::vector<std::int32_t>& mixed = s.force_scratch.mixed_particles;
+  if (m0 >= m1 || owner.empty()) return;
+  auto c = std::lower_bound(owner.begin(), owner.end(), mixed[m0]);
+  for (std::size_t m = m0; m < m1 && c != owner.end(); ++m) {
+    while (c != owner.end() && *c < mixed[m]) ++c;
+    auto e = c;
+    while (e != owner.end() && *e == mixed[m]) ++e;
+    if (e != c)
+      wall_range<Law, kRecord, true>(s, t, static_cast<std::size_t>(c - owner.begin()),
+                                     static_cast<std::size_t>(e - owner.begin()));
+    c = e;
+  }
+}
+
+// Thread t's time before the barrier (pair passes, the unmixed particles' walls and kick), which its chunk's work
+// measures; the mixed particles after the barrier are split by the same shares.
+inline std::int64_t chunk_busy_ns(const ForceScratch& fs, std::size_t t) {
+  const std::int64_t* b = &fs.thread_busy_ns[ForceScratch::kBusyPhases * t];
+  return b[ForceScratch::kBusyPairs] + b[ForceScratch::kBusyWalls] + b[ForceScratch::kBusyKick];
+}
+
 // Thread chunks of the pairs: contiguous particle ranges with about equal work (below), once per list and thread
 // count.
 inline void make_pair_chunks(System& s, int T) {
@@ -740,19 +772,24 @@ inline void make_pair_chunks(System& s, int T) {
   // against pass 1, callgrind), and the touching share differs across a bed (denser at the bottom). Weights from the
   // touching flags as the list is built; the chunks are kept for the list's life (they only decide who computes
   // what, not the bits).
-  std::vector<std::int64_t> cum(n + 1, 0);  // work of the owners before i
+  // A particle's wall contacts go with it (make_wall_chunks); one costs about a touching pair (the law once, no
+  // lanes). All of the shear cell's wall contacts sit in the floor's chunk. Its half kick costs about one unit.
+  std::vector<std::int64_t> cum(n + 1, 0);  // work of the particles before i
+  for (const std::int32_t i : s.wall_contacts.particle) cum[static_cast<std::size_t>(i) + 1] += 9;
   for (std::size_t i = 0; i < n; ++i) {
-    std::int64_t w = 0;
+    std::int64_t w = cum[i + 1] + 1;
     for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];
     cum[i + 1] = cum[i] + w;
   }
   // Shares by speed: the work done in the last chunks' time since they were made (the same steps for every
   // thread); without such a measurement the last shares, and equal shares for a new thread count.
+  if (const char* e = std::getenv("RSTDEM_DEBUG_SHARE0"); e && tn == 2) fs.fixed_thread_share = {std::atof(e), 1.0 - std::atof(e)};
   if (fs.fixed_thread_share.size() == tn) {
     fs.thread_share = fs.fixed_thread_share;
-  } else if (fs.chunk_work.size() == tn && fs.busy_at_chunking.size() == tn && fs.thread_busy_ns.size() == 3 * tn) {
+  } else if (fs.chunk_work.size() == tn && fs.busy_at_chunking.size() == tn &&
+             fs.thread_busy_ns.size() == ForceScratch::kBusyPhases * tn) {
     std::vector<std::int64_t> busy(tn);
-    for (std::size_t t = 0; t < tn; ++t) busy[t] = fs.thread_busy_ns[3 * t] - fs.busy_at_chunking[t];
+    for (std::size_t t = 0; t < tn; ++t) busy[t] = chunk_busy_ns(fs, t) - fs.busy_at_chunking[t];
     estimate_thread_shares(fs.chunk_work, busy, fs.thread_share);
   }
   if (fs.thread_share.size() != tn) fs.thread_share.assign(tn, 1.0 / static_cast<double>(tn));
@@ -766,29 +803,30 @@ inline void make_pair_chunks(System& s, int T) {
   }
   fs.chunk_work.resize(tn);
   for (std::size_t c = 0; c < tn; ++c) fs.chunk_work[c] = cum[fs.pair_chunk[c + 1]] - cum[fs.pair_chunk[c]];
-  fs.thread_busy_ns.resize(3 * tn, 0);
+  fs.thread_busy_ns.resize(ForceScratch::kBusyPhases * tn, 0);
   fs.busy_at_chunking.resize(tn);
-  for (std::size_t c = 0; c < tn; ++c) fs.busy_at_chunking[c] = fs.thread_busy_ns[3 * c];
+  for (std::size_t c = 0; c < tn; ++c) fs.busy_at_chunking[c] = chunk_busy_ns(fs, c);
 }
 
-// Thread chunks of the wall contacts: equal runs, each boundary moved forward to the next particle (all contacts of
-// a particle in one chunk); every step (cheap).
+// Thread chunks of the wall contacts: those of the particles of each pair chunk (the list is sorted by particle), so
+// that a particle's force is finished on one core. With the pair chunks: both lists change only at a rebuild or a
+// checkpoint load, which both make a new pair list generation.
 inline void make_wall_chunks(System& s, int T) {
   ForceScratch& fs = s.force_scratch;
   const auto tn = static_cast<std::size_t>(T);
-  const WallList& WL = s.wall_contacts;
-  const std::size_t nw = WL.size();
-  fs.wall_chunk.assign(tn + 1, nw);
+  const std::vector<std::int32_t>& owner = s.wall_contacts.particle;
+  if (!std::is_sorted(owner.begin(), owner.end()))
+    throw std::logic_error("compute_forces: the wall contact list is not sorted by particle (WallList)");
+  fs.wall_chunk.assign(tn + 1, owner.size());
   fs.wall_chunk[0] = 0;
-  for (std::size_t c = 1; c < tn; ++c) {
-    std::size_t b = std::max(thread_range_begin(nw, fs.thread_share, c, tn), fs.wall_chunk[c - 1]);
-    while (b > 0 && b < nw && WL.particle[b] == WL.particle[b - 1]) ++b;
-    fs.wall_chunk[c] = b;
-  }
+  for (std::size_t c = 1; c < tn; ++c)
+    fs.wall_chunk[c] = static_cast<std::size_t>(
+        std::lower_bound(owner.begin(), owner.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) - owner.begin());
 }
 
-// ForceScratch::mixed for the current chunks: a particle is mixed when the pairs of two chunks (owner i's own sum
-// counts for i's chunk) contribute to it. O(pairs), once per list and thread count.
+// ForceScratch::mixed for the current chunks: a particle is mixed when anything but its own chunk's pairs contribute
+// to it (its own chunk counts even without own entries: that thread adds its walls and kicks it). O(pairs), once
+// per list and thread count.
 inline void mark_mixed(System& s, int T) {
   ForceScratch& fs = s.force_scratch;
   const PairList& L = s.pairs;
@@ -801,20 +839,26 @@ inline void mark_mixed(System& s, int T) {
   };
   for (int c = 0; c < T; ++c)
     for (std::size_t i = fs.pair_chunk[static_cast<std::size_t>(c)]; i < fs.pair_chunk[static_cast<std::size_t>(c) + 1]; ++i) {
-      if (L.first[i] == L.first[i + 1]) continue;
       add(i, c);
       for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) add(static_cast<std::size_t>(L.j[static_cast<std::size_t>(k)]), c);
     }
   fs.mixed_particles.clear();
   for (std::size_t p = 0; p < n; ++p)
     if (fs.mixed[p]) fs.mixed_particles.push_back(static_cast<std::int32_t>(p));
+  // By the shares, not by the pair chunks: the work after the barrier is then as even as the work before it (by
+  // chunk, the mixed particles, nearly all on one side of a border, went to one thread, which waited that long).
+  fs.mixed_chunk.resize(static_cast<std::size_t>(T) + 1);
+  for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)
+    fs.mixed_chunk[c] = thread_range_begin(fs.mixed_particles.size(), fs.thread_share, c, static_cast<std::size_t>(T));
   fs.mixed_threads = T;
 }
 
 }  // namespace detail
 
+/// Forces and torques of the current state into the particles and walls; with `kick`, also the step's second half
+/// kick (System::kick), which the threaded loop does on each thread's chunk as soon as its forces are final.
 template <class Law, bool kRecord>
-void compute_forces(System& s, const LawTables<Law>& t) {
+void compute_forces(System& s, const LawTables<Law>& t, bool kick = false) {
   const PairList& L = s.pairs;
   const WallList& WL = s.wall_contacts;
   const std::size_t n = s.particles.size();
@@ -844,29 +888,31 @@ void compute_forces(System& s, const LawTables<Law>& t) {
     if (s.force_scratch.batches.empty()) s.force_scratch.batches.resize(1);
     detail::pair_range<Law, kRecord, false>(s, t, s.force_scratch.batches[0], 0, n);
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
+    if (kick) s.kick();
   } else {
     ForceScratch& fs = s.force_scratch;
+    fs.own_force_N.resize(n);
+    fs.own_torque_Nm.resize(n);
     // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.
     if (fs.generation != L.generation || fs.mixed_threads != T || fs.pair_chunk.size() != static_cast<std::size_t>(T) + 1 ||
-        fs.pair_chunk.back() != n) {
+        fs.pair_chunk.back() != n || fs.wall_chunk.size() != static_cast<std::size_t>(T) + 1 ||
+        fs.wall_chunk.back() != WL.size()) {
       detail::make_pair_chunks(s, T);
+      detail::make_wall_chunks(s, T);
       fs.generation = L.generation;
       detail::mark_mixed(s, T);
       // Only a mixed particle's incoming slots are written (pass 3) and read (gather): zero those, not all.
       fs.pair_force_N.resize(L.size());
       fs.pair_torque_Nm.resize(L.size());
-      for (const std::int32_t p : fs.mixed_particles)
+      for (const std::int32_t p : fs.mixed_particles) {
         for (std::int32_t q = L.in_first[static_cast<std::size_t>(p)]; q < L.in_first[static_cast<std::size_t>(p) + 1]; ++q) {
           fs.pair_force_N[static_cast<std::size_t>(q)] = Vec3::Zero();
           fs.pair_torque_Nm[static_cast<std::size_t>(q)] = Vec3::Zero();
         }
-    }
-    detail::make_wall_chunks(s, T);  // every step: the wall list may change without the pair list
-    fs.own_force_N.resize(n);
-    fs.own_torque_Nm.resize(n);
-    for (const std::int32_t p : fs.mixed_particles) {  // pass 3 adds a mixed owner's sums to these
-      fs.own_force_N[static_cast<std::size_t>(p)] = Vec3::Zero();
-      fs.own_torque_Nm[static_cast<std::size_t>(p)] = Vec3::Zero();
+        // pass 3 adds a mixed owner's sums here; the gather zeroes them again once read
+        fs.own_force_N[static_cast<std::size_t>(p)] = Vec3::Zero();
+        fs.own_torque_Nm[static_cast<std::size_t>(p)] = Vec3::Zero();
+      }
     }
     fs.wall_force_N.resize(WL.size());
     fs.wall_torque_Nm.resize(WL.size());
@@ -878,21 +924,29 @@ void compute_forces(System& s, const LawTables<Law>& t) {
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
       const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
-      std::int64_t* busy_ns = &fs.thread_busy_ns[3 * tid];
+      std::int64_t* busy_ns = &fs.thread_busy_ns[ForceScratch::kBusyPhases * tid];
       auto phase_start = Clock::now();
+      const auto lap = [&](std::size_t phase) {
+        const auto now = Clock::now();
+        busy_ns[phase] += std::chrono::duration_cast<std::chrono::nanoseconds>(now - phase_start).count();
+        phase_start = now;
+      };
       detail::pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
-      busy_ns[0] += ns_since(phase_start);
+      lap(ForceScratch::kBusyPairs);
+      // An unmixed particle's pairs are all this chunk's: its walls (after its pairs, the serial order) and its
+      // kick need no other thread, so they fill the time until the other chunks' slots are written.
+      detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi], 0);
+      lap(ForceScratch::kBusyWalls);
+      if (kick) s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true);
+      lap(ForceScratch::kBusyKick);
 #pragma omp barrier
+      // The mixed particles, by the shares: the pair sums, then the walls and the kick.
       phase_start = Clock::now();
-      const std::size_t nm = fs.mixed_particles.size();
-      detail::gather_pairs(s, thread_range_begin(nm, fs.thread_share, tid, nt),
-                           thread_range_begin(nm, fs.thread_share, tid + 1, nt));
-      busy_ns[1] += ns_since(phase_start);
-      // Wall contacts after all pairs of their particle (the serial order); chunks own whole particles.
-#pragma omp barrier
-      phase_start = Clock::now();
-      detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi]);
-      busy_ns[2] += ns_since(phase_start);
+      const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
+      detail::gather_pairs(s, m0, m1);
+      detail::mixed_walls<Law, kRecord>(s, t, m0, m1);
+      if (kick) s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1);
+      lap(ForceScratch::kBusyMixed);
     }
     // The walls' reactions in contact order, as the serial loop sums them.
     for (std::size_t c = 0; c < WL.size(); ++c) {

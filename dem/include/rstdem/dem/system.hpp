@@ -163,7 +163,9 @@ struct ForceScratch {
   std::vector<Vec3> own_force_N, own_torque_Nm;     ///< [i]: sum over i's own half-list entries
   std::vector<Vec3> wall_force_N, wall_torque_Nm;   ///< [c]: reaction of wall contact c on its wall
   std::vector<std::uint8_t> wall_used;              ///< [c]: contact c was evaluated this step
-  std::vector<std::size_t> pair_chunk, wall_chunk;  ///< thread t: [chunk[t], chunk[t+1])
+  /// thread t: particles [pair_chunk[t], pair_chunk[t+1]) and their wall contacts [wall_chunk[t], wall_chunk[t+1]);
+  /// after the barrier the mixed particles [mixed_chunk[t], mixed_chunk[t+1]) of mixed_particles (by the shares)
+  std::vector<std::size_t> pair_chunk, wall_chunk, mixed_chunk;
   /// [p]: p receives force from the pairs of more than one thread's chunk (its own sum included). Only these
   /// particles go through the slots and the gather; every other particle is written by one thread only, in the
   /// serial loop's order, so it is written directly. Valid for (generation, mixed_threads).
@@ -171,16 +173,19 @@ struct ForceScratch {
   std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
   int mixed_threads = 0;
   std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
-  /// Diagnostics for benchmarks (threads > 1): [3 t + k] ns thread t spent in the pair passes (k = 0), the
-  /// mixed particles' gather (1) and the wall contacts (2); the rest of `force_ns` is waiting and serial work.
+  /// Diagnostics for benchmarks (threads > 1): [kBusyPhases t + k] ns thread t spent in phase k (BusyPhase) of
+  /// compute_forces: before the barrier its chunk's pair passes, the wall contacts and the half kick of the chunk's
+  /// unmixed particles; after it, its share of the mixed particles (gather, wall contacts, kick). The rest of
+  /// `force_ns` is waiting and serial work.
+  enum BusyPhase : std::size_t { kBusyPairs, kBusyWalls, kBusyKick, kBusyMixed, kBusyPhases };
   std::vector<std::int64_t> thread_busy_ns;
   /// [t]: thread t's share of the pair work, of the integration and of the list build's candidate search, from
   /// the measured speeds (estimate_thread_shares). Decides who computes what, never the bits.
   std::vector<double> thread_share;
   /// When it has one entry per thread: used instead of the measured shares (tests: any split gives the same bits).
   std::vector<double> fixed_thread_share;
-  std::vector<std::int64_t> chunk_work;        ///< [t]: the pair work (make_pair_chunks' units) in t's chunk
-  std::vector<std::int64_t> busy_at_chunking;  ///< [t]: thread_busy_ns[3 t] when the chunks were made
+  std::vector<std::int64_t> chunk_work;        ///< [t]: the pair and wall work (make_pair_chunks' units) in t's chunk
+  std::vector<std::int64_t> busy_at_chunking;  ///< [t]: t's pair and wall busy ns when the chunks were made
   std::int64_t force_ns = 0;  ///< wall-clock ns in compute_forces, threaded or not
 };
 
@@ -250,6 +255,11 @@ public:
   void rebuild_neighbours();    ///< wrap, re-sort, cell binning, lists, history carried over by ids
   void clear_forces();          ///< F = m g, T = 0, wall forces 0 (kick_drift does this itself)
   void kick();                  ///< second half kick
+  /// The second half kick of particles [i0, i1) only (with skip_mixed, of those not ForceScratch::mixed), or of
+  /// the listed ones. Per particle, so any split gives kick()'s bits: the threaded force loop kicks each particle
+  /// as soon as its force is final (compute_forces(..., kick = true)).
+  void kick_range(std::size_t i0, std::size_t i1, bool skip_mixed = false);
+  void kick_particles(const std::int32_t* first, const std::int32_t* last);
   void finish_step();           ///< time, step counters
 
   // ---- diagnostics
