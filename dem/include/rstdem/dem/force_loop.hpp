@@ -831,17 +831,17 @@ inline void mark_mixed(System& s, int T) {
   ForceScratch& fs = s.force_scratch;
   const PairList& L = s.pairs;
   const std::size_t n = s.particles.size();
-  std::vector<std::int32_t> contributor(n, -1);
   fs.mixed.assign(n, 0);
-  auto add = [&](std::size_t p, std::int32_t c) {
-    if (contributor[p] < 0) contributor[p] = c;
-    else if (contributor[p] != c) fs.mixed[p] = 1;
-  };
-  for (int c = 0; c < T; ++c)
-    for (std::size_t i = fs.pair_chunk[static_cast<std::size_t>(c)]; i < fs.pair_chunk[static_cast<std::size_t>(c) + 1]; ++i) {
-      add(i, c);
-      for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) add(static_cast<std::size_t>(L.j[static_cast<std::size_t>(k)]), c);
+  std::uint8_t* __restrict mixed = fs.mixed.data();
+  const std::int32_t* __restrict nj = L.j.data();
+  // A pair's owner i is in chunk [lo, hi), and i itself only gets its own chunk's sums: the j outside mark.
+  for (std::size_t c = 0; c < static_cast<std::size_t>(T); ++c) {
+    const auto lo = static_cast<std::int32_t>(fs.pair_chunk[c]), hi = static_cast<std::int32_t>(fs.pair_chunk[c + 1]);
+    for (std::int32_t k = L.first[static_cast<std::size_t>(lo)]; k < L.first[static_cast<std::size_t>(hi)]; ++k) {
+      const std::int32_t j = nj[k];
+      mixed[j] |= static_cast<std::uint8_t>((j < lo) | (j >= hi));
     }
+  }
   fs.mixed_particles.clear();
   for (std::size_t p = 0; p < n; ++p)
     if (fs.mixed[p]) fs.mixed_particles.push_back(static_cast<std::int32_t>(p));

@@ -166,7 +166,7 @@ struct ForceScratch {
   /// thread t: particles [pair_chunk[t], pair_chunk[t+1]) and their wall contacts [wall_chunk[t], wall_chunk[t+1]);
   /// after the barrier the mixed particles [mixed_chunk[t], mixed_chunk[t+1]) of mixed_particles (by the shares)
   std::vector<std::size_t> pair_chunk, wall_chunk, mixed_chunk;
-  /// [p]: p receives force from the pairs of more than one thread's chunk (its own sum included). Only these
+  /// [p]: p receives force from a pair of another thread's chunk than p's own (mark_mixed). Only these
   /// particles go through the slots and the gather; every other particle is written by one thread only, in the
   /// serial loop's order, so it is written directly. Valid for (generation, mixed_threads).
   std::vector<std::uint8_t> mixed;
