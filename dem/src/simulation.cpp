@@ -1,5 +1,6 @@
 // Step sequence (velocity Verlet, as LIGGGHTS fix nve/sphere): half kick + drift, rebuild if a particle or
-// wall moved more than skin/2, forces, half kick.
+// wall moved more than skin/2, forces, half kick. The force loop does the second half kick, and between the steps
+// of a run also the next step's half kick + drift of the particles (docs/dem-engine.md, "Step").
 #include "rstdem/dem/simulation.hpp"
 
 #include <numbers>
@@ -69,26 +70,29 @@ void Simulation::prepare_() {
     // Forces of the initial state, so the first half kick sees them (LIGGGHTS Verlet::setup).
     system.rebuild_neighbours();
     system.clear_forces();
-    stepper_->forces(system, record_every_n_steps > 0, false);
+    stepper_->forces(system, record_every_n_steps > 0, AfterForces::kNothing);
     system.forces_valid = true;
   }
   series.n_walls = system.walls.size();
 }
 
-void Simulation::one_step_() {
+void Simulation::one_step_(bool another_follows) {
   System& s = system;
-  s.kick_drift();
+  s.kick_drift();  // the walls only, if the last step drifted the particles ahead
   if (s.needs_rebuild()) s.rebuild_neighbours();
   const std::int64_t next = s.step + 1;
-  // The half kick fused into the force evaluation: each thread kicks its chunk when its forces are final.
-  stepper_->forces(s, record_every_n_steps > 0 && next % record_every_n_steps == 0, true);
+  const bool sample = series.every_n_steps > 0 && next % series.every_n_steps == 0;
+  // The half kick fused into the force evaluation: each thread kicks its chunk when its forces are final, and
+  // when no one looks at the state before the next step (no sample, no caller), that step's kick and drift too.
+  stepper_->forces(s, record_every_n_steps > 0 && next % record_every_n_steps == 0,
+                   another_follows && !sample ? AfterForces::kKickDrift : AfterForces::kKick);
   s.finish_step();
-  if (series.every_n_steps > 0 && s.step % series.every_n_steps == 0) series.sample(s);
+  if (sample) series.sample(s);
 }
 
 void Simulation::run(std::int64_t steps) {
   prepare_();
-  for (std::int64_t n = 0; n < steps; ++n) one_step_();
+  for (std::int64_t n = 0; n < steps; ++n) one_step_(n + 1 < steps);
 }
 
 std::int64_t Simulation::run_until(const std::function<bool(const System&)>& done, std::int64_t max_steps,
@@ -97,7 +101,7 @@ std::int64_t Simulation::run_until(const std::function<bool(const System&)>& don
   if (check_every < 1) check_every = 1;
   std::int64_t n = 0;
   while (n < max_steps) {
-    one_step_();
+    one_step_(n + 1 < max_steps && (n + 1) % check_every != 0);
     ++n;
     if (n % check_every == 0 && done(system)) break;
   }

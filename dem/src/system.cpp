@@ -212,6 +212,62 @@ std::pair<std::size_t, std::size_t> this_thread_particles(const ForceScratch& fs
   if (fs.pair_chunk.size() == nt + 1 && fs.pair_chunk.back() == n) return {fs.pair_chunk[tid], fs.pair_chunk[tid + 1]};
   return this_thread_range(n, fs.thread_share);
 }
+
+// The particle parts of a step (velocity Verlet): the half kick after the forces (kick) and the half kick plus
+// drift before them (kick_drift, with the force reset fused in: one pass over the arrays). One definition for
+// the separate loop (System::kick_drift) and the one fused into the force loop (System::kick(true)), so both
+// round alike.
+struct KickDrift {
+  double dt, h;
+  double* __restrict x;
+  double* __restrict v;
+  double* __restrict w;
+  double* __restrict f;
+  double* __restrict t;
+  const double* __restrict x_build;
+  const double* __restrict inv_m;
+  const double* __restrict inv_i;
+  const double* __restrict mass;
+  const std::uint8_t* __restrict flags;
+  double g[3];
+  KickDrift(const EngineSettings& set, Particles& p, std::vector<Vec3>& position_at_build_m)
+      : dt(set.dt_s), h(0.5 * set.dt_s), x(p.position_m.data()->data()), v(p.velocity_m_s.data()->data()),
+        w(p.angular_velocity_rad_s.data()->data()), f(p.force_N.data()->data()), t(p.torque_Nm.data()->data()),
+        x_build(position_at_build_m.data()->data()), inv_m(p.inv_mass_1_kg.data()), inv_i(p.inv_inertia_1_kgm2.data()),
+        mass(p.mass_kg.data()), flags(p.flags.data()),
+        g{set.gravity_m_s2.x(), set.gravity_m_s2.y(), set.gravity_m_s2.z()} {}
+  void kick(std::size_t i) const {
+    const std::uint8_t fl = flags[i];
+    const double hm = h * inv_m[i], hi = h * inv_i[i];
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t c = 3 * i + static_cast<std::size_t>(a);
+      if (!(fl & (1u << a))) v[c] += hm * f[c];
+      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
+    }
+  }
+  // Returns |x - x_build|^2 for the skin criterion.
+  double kick_drift(std::size_t i) const {
+    const std::uint8_t fl = flags[i];
+    const double hm = h * inv_m[i], hi = h * inv_i[i];
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t c = 3 * i + static_cast<std::size_t>(a);
+      if (!(fl & (1u << a))) v[c] += hm * f[c];
+      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
+      x[c] += dt * v[c];
+      const double d = x[c] - x_build[c];
+      d2 += d * d;
+      // The forces of this step are used up: start the next evaluation from gravity (fused clear_forces).
+      f[c] = mass[i] * g[a];
+      t[c] = 0.0;
+    }
+    return d2;
+  }
+  double operator()(std::size_t i, bool drift_ahead) const {
+    kick(i);
+    return drift_ahead ? kick_drift(i) : 0.0;
+  }
+};
 }  // namespace
 
 void estimate_thread_shares(const std::vector<std::int64_t>& work, const std::vector<std::int64_t>& busy_ns,
@@ -234,47 +290,24 @@ void estimate_thread_shares(const std::vector<std::int64_t>& work, const std::ve
 }
 
 void System::kick_drift() {
-  const double dt = settings.dt_s, h = 0.5 * dt;
-  Particles& p = particles;
-  const std::size_t n = p.size();
-  double* __restrict x = p.position_m.data()->data();
-  double* __restrict v = p.velocity_m_s.data()->data();
-  double* __restrict w = p.angular_velocity_rad_s.data()->data();
-  double* __restrict f = p.force_N.data()->data();
-  double* __restrict t = p.torque_Nm.data()->data();
-  const double* __restrict xb = position_at_build_m_.data()->data();
-  const double* __restrict inv_m = p.inv_mass_1_kg.data();
-  const double* __restrict inv_i = p.inv_inertia_1_kgm2.data();
-  const double* __restrict mass = p.mass_kg.data();
-  const std::uint8_t* __restrict flags = p.flags.data();
-  const double g[3] = {settings.gravity_m_s2.x(), settings.gravity_m_s2.y(), settings.gravity_m_s2.z()};
+  const std::size_t n = particles.size();
   double max_d2 = 0.0;
-  // Per-particle updates: the same bits with any thread count (max is exact). Small systems stay serial (a
-  // fork/join costs more than the loop).
-  // The threads' parts are their pair chunks (this_thread_particles).
-  const int T = n >= kParallelIntegrationMin ? threads : 1;
+  if (particles_drifted_) {  // done in the last force loop (kick(true))
+    particles_drifted_ = false;
+    max_d2 = drifted_max_displacement2_m2_;
+  } else {
+    const KickDrift kick_drift_one(settings, particles, position_at_build_m_);
+    // Per-particle updates: the same bits with any thread count (max is exact). Small systems stay serial (a
+    // fork/join costs more than the loop). The threads' parts are their pair chunks (this_thread_particles).
+    const int T = n >= kParallelIntegrationMin ? threads : 1;
 #pragma omp parallel num_threads(T) if (T > 1) reduction(max : max_d2)
-  {
-  const auto [i0, i1] = this_thread_particles(force_scratch, n);
-  for (std::size_t i = i0; i < i1; ++i) {
-    const std::uint8_t fl = flags[i];
-    const double hm = h * inv_m[i], hi = h * inv_i[i];
-    double d2 = 0.0;
-    for (int a = 0; a < 3; ++a) {
-      const std::size_t c = 3 * i + static_cast<std::size_t>(a);
-      if (!(fl & (1u << a))) v[c] += hm * f[c];
-      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
-      x[c] += dt * v[c];
-      const double d = x[c] - xb[c];
-      d2 += d * d;
-      // The forces of this step are used up: start the next evaluation from gravity (fused clear_forces).
-      f[c] = mass[i] * g[a];
-      t[c] = 0.0;
-    }
-    max_d2 = std::max(max_d2, d2);
+    {
+    const auto [i0, i1] = this_thread_particles(force_scratch, n);
+    for (std::size_t i = i0; i < i1; ++i) max_d2 = std::max(max_d2, kick_drift_one.kick_drift(i));
+    }  // omp parallel
   }
-  }  // omp parallel
   if (max_displacement2_m2_ != std::numeric_limits<double>::infinity()) max_displacement2_m2_ = max_d2;
+  const double dt = settings.dt_s;
   for (std::size_t k = 0; k < walls.size(); ++k) {
     Wall& wl = walls[k];
     if (wl.servo) {
@@ -335,57 +368,42 @@ void System::clear_forces() {
   }
 }
 
-void System::kick() {
+void System::kick(bool drift_ahead) {
   const std::size_t n = particles.size();
   const int T = n >= kParallelIntegrationMin ? threads : 1;
-#pragma omp parallel num_threads(T) if (T > 1)
+  double max_d2 = 0.0;
+#pragma omp parallel num_threads(T) if (T > 1) reduction(max : max_d2)
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
-  kick_range(i0, i1);
+  max_d2 = kick_range(i0, i1, false, drift_ahead);
   }  // omp parallel
+  if (drift_ahead) drifted_ahead(max_d2);
 }
 
-namespace {
-// The second half kick of particle i (System::kick).
-struct HalfKick {
-  double h;
-  double* __restrict v;
-  double* __restrict w;
-  const double* __restrict f;
-  const double* __restrict t;
-  const double* __restrict inv_m;
-  const double* __restrict inv_i;
-  const std::uint8_t* __restrict flags;
-  HalfKick(double dt_s, Particles& p)
-      : h(0.5 * dt_s), v(p.velocity_m_s.data()->data()), w(p.angular_velocity_rad_s.data()->data()),
-        f(p.force_N.data()->data()), t(p.torque_Nm.data()->data()), inv_m(p.inv_mass_1_kg.data()),
-        inv_i(p.inv_inertia_1_kgm2.data()), flags(p.flags.data()) {}
-  void operator()(std::size_t i) const {
-    const std::uint8_t fl = flags[i];
-    const double hm = h * inv_m[i], hi = h * inv_i[i];
-    for (int a = 0; a < 3; ++a) {
-      const std::size_t c = 3 * i + static_cast<std::size_t>(a);
-      if (!(fl & (1u << a))) v[c] += hm * f[c];
-      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
-    }
-  }
-};
-}  // namespace
-
-void System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed) {
-  const HalfKick kick_one(settings.dt_s, particles);
+double System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed, bool drift_ahead) {
+  const KickDrift step_one(settings, particles, position_at_build_m_);
+  double max_d2 = 0.0;
   if (!skip_mixed) {
-    for (std::size_t i = i0; i < i1; ++i) kick_one(i);
-    return;
+    for (std::size_t i = i0; i < i1; ++i) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
+    return max_d2;
   }
   const std::uint8_t* __restrict is_mixed = force_scratch.mixed.data();
   for (std::size_t i = i0; i < i1; ++i)
-    if (!is_mixed[i]) kick_one(i);
+    if (!is_mixed[i]) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
+  return max_d2;
 }
 
-void System::kick_particles(const std::int32_t* first, const std::int32_t* last) {
-  const HalfKick kick_one(settings.dt_s, particles);
-  for (; first != last; ++first) kick_one(static_cast<std::size_t>(*first));
+double System::kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead) {
+  const KickDrift step_one(settings, particles, position_at_build_m_);
+  double max_d2 = 0.0;
+  for (; first != last; ++first) max_d2 = std::max(max_d2, step_one(static_cast<std::size_t>(*first), drift_ahead));
+  return max_d2;
+}
+
+void System::drifted_ahead(double max_displacement2_m2) {
+  particles_drifted_ = true;
+  ++drifted_ahead_steps;
+  drifted_max_displacement2_m2_ = max_displacement2_m2;
 }
 
 void System::finish_step() {

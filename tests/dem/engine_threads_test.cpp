@@ -239,6 +239,26 @@ TEST_P(EngineThreads, TwoThreadsGiveTheBitsOfOne) {
   expect_same(one.particle_stress_Pa(), two.particle_stress_Pa(), "particle stress");
 }
 
+// A step whose force loop also does the next step's kick and drift (Simulation::run between its steps) gives the
+// bits of separate steps (run(1) each: its last step never drifts ahead), on one thread and on two.
+TEST_P(EngineThreads, StepsDriftedAheadGiveTheBitsOfSeparateSteps) {
+  const Case c = GetParam();
+  for (const int threads : {1, 2}) {
+    Simulation ahead, separate;
+    ahead.series.every_n_steps = separate.series.every_n_steps = 100;  // sampled steps do not drift ahead
+    run_case(ahead, c, threads);
+    build(separate, c);
+    separate.threads = threads;
+    for (std::int64_t n = 0; n < kSettle; ++n) separate.run(1);
+    shear(separate, c);
+    for (std::int64_t n = 0; n < kShear; ++n) separate.run(1);
+    EXPECT_EQ(separate.system.drifted_ahead_steps, 0) << threads << " threads";
+    EXPECT_GT(ahead.system.drifted_ahead_steps, (kSettle + kShear) * 9 / 10) << threads << " threads";
+    expect_identical(ahead, separate);
+    if (::testing::Test::HasFailure()) return;
+  }
+}
+
 // The threads' shares of the work follow their measured speeds (unequal cores); any split must give the bits of one
 // thread, including very uneven ones, and the pair chunks must really follow the shares asked for.
 TEST_P(EngineThreads, UnevenThreadSharesGiveTheBitsOfOne) {
@@ -331,6 +351,47 @@ TEST(ThreadChunks, SplitHalfKicksGiveTheBitsOfKick) {
   std::size_t kicked = 0;
   for (std::size_t i = 0; i < n; ++i) kicked += a.system.particles.velocity_m_s[i] != before[i];
   EXPECT_GT(kicked, n / 2) << "the kick changed the velocities";
+}
+
+// The same with the next step's kick and drift fused in (kick(true), the force loop's drift_ahead): the bits of
+// kick() then kick_drift(), and the same rebuild decision from the largest displacement of the split.
+TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
+  for (const double push_m : {0.0, 1e-3}) {  // without, and with one particle moved beyond half the skin
+    Simulation a, b;
+    build(a, Case::HertzBox);
+    build(b, Case::HertzBox);
+    for (Simulation* sim : {&a, &b}) {
+      sim->run(10);  // lists built, a bed in motion
+      System& s = sim->system;
+      s.particles.velocity_m_s[17].x() += push_m / s.settings.dt_s;
+      s.force_scratch.mixed.assign(s.particles.size(), 0);
+      s.force_scratch.mixed_particles.clear();
+      for (std::size_t i = 0; i < s.particles.size(); i += 5) {
+        s.force_scratch.mixed[i] = 1;
+        s.force_scratch.mixed_particles.push_back(static_cast<std::int32_t>(i));
+      }
+    }
+    const std::vector<Vec3> before = a.system.particles.position_m;
+    a.system.kick();
+    a.system.kick_drift();
+    System& s = b.system;
+    const std::size_t n = s.particles.size(), third = n / 3;
+    double max_d2 = s.kick_range(0, third, true, true);
+    max_d2 = std::max(max_d2, s.kick_range(third, n, true, true));
+    const std::int32_t* mixed = s.force_scratch.mixed_particles.data();
+    max_d2 = std::max(max_d2, s.kick_particles(mixed, mixed + s.force_scratch.mixed_particles.size(), true));
+    s.drifted_ahead(max_d2);
+    s.kick_drift();  // the walls only
+    expect_same(a.system.particles.position_m, s.particles.position_m, "position");
+    expect_same(a.system.particles.velocity_m_s, s.particles.velocity_m_s, "velocity");
+    expect_same(a.system.particles.angular_velocity_rad_s, s.particles.angular_velocity_rad_s, "angular velocity");
+    expect_same(a.system.particles.force_N, s.particles.force_N, "force reset");
+    expect_same(a.system.particles.torque_Nm, s.particles.torque_Nm, "torque reset");
+    EXPECT_EQ(a.system.walls[1].point_m, s.walls[1].point_m) << "the servo lid moved alike";
+    EXPECT_EQ(a.system.needs_rebuild(), push_m > 0.0);
+    EXPECT_EQ(a.system.needs_rebuild(), s.needs_rebuild());
+    EXPECT_NE(a.system.particles.position_m[3], before[3]) << "the drift moved the particles";
+  }
 }
 
 // Without fixed shares the measured ones are used: one entry per thread, summing to 1, none starved.

@@ -855,10 +855,11 @@ inline void mark_mixed(System& s, int T) {
 
 }  // namespace detail
 
-/// Forces and torques of the current state into the particles and walls; with `kick`, also the step's second half
-/// kick (System::kick), which the threaded loop does on each thread's chunk as soon as its forces are final.
+/// Forces and torques of the current state into the particles and walls; then, by `after`, the step's second half
+/// kick and perhaps the next step's kick_drift (System::kick), which the threaded loop does on each thread's chunk
+/// as soon as its forces are final.
 template <class Law, bool kRecord>
-void compute_forces(System& s, const LawTables<Law>& t, bool kick = false) {
+void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = AfterForces::kNothing) {
   const PairList& L = s.pairs;
   const WallList& WL = s.wall_contacts;
   const std::size_t n = s.particles.size();
@@ -888,7 +889,7 @@ void compute_forces(System& s, const LawTables<Law>& t, bool kick = false) {
     if (s.force_scratch.batches.empty()) s.force_scratch.batches.resize(1);
     detail::pair_range<Law, kRecord, false>(s, t, s.force_scratch.batches[0], 0, n);
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
-    if (kick) s.kick();
+    if (after != AfterForces::kNothing) s.kick(after == AfterForces::kKickDrift);
   } else {
     ForceScratch& fs = s.force_scratch;
     fs.own_force_N.resize(n);
@@ -918,7 +919,9 @@ void compute_forces(System& s, const LawTables<Law>& t, bool kick = false) {
     fs.wall_torque_Nm.resize(WL.size());
     fs.wall_used.resize(WL.size());
     if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
-#pragma omp parallel num_threads(T)
+    const bool kick = after != AfterForces::kNothing, drift_ahead = after == AfterForces::kKickDrift;
+    double max_d2 = 0.0;
+#pragma omp parallel num_threads(T) reduction(max : max_d2)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
@@ -937,7 +940,7 @@ void compute_forces(System& s, const LawTables<Law>& t, bool kick = false) {
       // kick need no other thread, so they fill the time until the other chunks' slots are written.
       detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi], 0);
       lap(ForceScratch::kBusyWalls);
-      if (kick) s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true);
+      if (kick) max_d2 = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
       lap(ForceScratch::kBusyKick);
 #pragma omp barrier
       // The mixed particles, by the shares: the pair sums, then the walls and the kick.
@@ -945,9 +948,11 @@ void compute_forces(System& s, const LawTables<Law>& t, bool kick = false) {
       const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
       detail::gather_pairs(s, m0, m1);
       detail::mixed_walls<Law, kRecord>(s, t, m0, m1);
-      if (kick) s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1);
+      if (kick)
+        max_d2 = std::max(max_d2, s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1, drift_ahead));
       lap(ForceScratch::kBusyMixed);
     }
+    if (drift_ahead) s.drifted_ahead(max_d2);
     // The walls' reactions in contact order, as the serial loop sums them.
     for (std::size_t c = 0; c < WL.size(); ++c) {
       if (!fs.wall_used[c]) continue;

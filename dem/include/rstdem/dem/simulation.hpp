@@ -72,7 +72,7 @@ public:
 private:
   struct Stepper {
     virtual ~Stepper() = default;
-    virtual void forces(System& s, bool record, bool kick) const = 0;  ///< kick: the second half kick too
+    virtual void forces(System& s, bool record, AfterForces after) const = 0;
     virtual double max_range(const System& s) const = 0;
     virtual std::string name() const = 0;
   };
@@ -80,9 +80,9 @@ private:
   struct LawStepper final : Stepper {
     LawTables<Law> tables;
     std::string law;
-    void forces(System& s, bool record, bool kick) const override {
-      if (record) compute_forces<Law, true>(s, tables, kick);
-      else compute_forces<Law, false>(s, tables, kick);
+    void forces(System& s, bool record, AfterForces after) const override {
+      if (record) compute_forces<Law, true>(s, tables, after);
+      else compute_forces<Law, false>(s, tables, after);
     }
     double max_range(const System& s) const override {
       double r_max = 0.0, range = 0.0;
@@ -93,7 +93,7 @@ private:
     std::string name() const override { return law; }
   };
   void prepare_();
-  void one_step_();
+  void one_step_(bool another_follows);  ///< another_follows: the caller steps again at once, looking at nothing
   std::unique_ptr<Stepper> stepper_;
 };
 

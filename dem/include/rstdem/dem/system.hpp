@@ -213,6 +213,13 @@ struct ContactView {
   Vec3 force_on_i_N;
 };
 
+/// What the force evaluation does to each particle once its force is final (compute_forces, Simulation).
+enum class AfterForces : std::uint8_t {
+  kNothing,    ///< forces only (the initial state's)
+  kKick,       ///< the step's second half kick (System::kick)
+  kKickDrift,  ///< that, then the next step's half kick and drift (System::kick(true)): nothing looks in between
+};
+
 class System {
 public:
   EngineSettings settings;
@@ -254,12 +261,16 @@ public:
   bool needs_rebuild() const;
   void rebuild_neighbours();    ///< wrap, re-sort, cell binning, lists, history carried over by ids
   void clear_forces();          ///< F = m g, T = 0, wall forces 0 (kick_drift does this itself)
-  void kick();                  ///< second half kick
-  /// The second half kick of particles [i0, i1) only (with skip_mixed, of those not ForceScratch::mixed), or of
-  /// the listed ones. Per particle, so any split gives kick()'s bits: the threaded force loop kicks each particle
-  /// as soon as its force is final (compute_forces(..., kick = true)).
-  void kick_range(std::size_t i0, std::size_t i1, bool skip_mixed = false);
-  void kick_particles(const std::int32_t* first, const std::int32_t* last);
+  /// The second half kick; with drift_ahead, each particle then also gets the next step's kick_drift (half kick,
+  /// drift, F = m g, T = 0) at once, while its lines are in cache, and the next kick_drift() moves the walls only.
+  void kick(bool drift_ahead = false);
+  /// kick() of particles [i0, i1) only (with skip_mixed, of those not ForceScratch::mixed), or of the listed ones.
+  /// Per particle, so any split gives kick()'s bits: the threaded force loop kicks each particle as soon as its
+  /// force is final (compute_forces). With drift_ahead, returns the largest squared displacement since the last
+  /// build among them (else 0); once every particle is done, drifted_ahead() takes the largest of all.
+  double kick_range(std::size_t i0, std::size_t i1, bool skip_mixed = false, bool drift_ahead = false);
+  double kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead = false);
+  void drifted_ahead(double max_displacement2_m2);
   void finish_step();           ///< time, step counters
 
   // ---- diagnostics
@@ -277,6 +288,7 @@ public:
 
   std::int64_t rebuild_wall_time_ns = 0;  ///< diagnostics for benchmarks
   std::int64_t rebuild_parallel_ns = 0;   ///< the part of rebuild_wall_time_ns in parallel regions (threads > 1)
+  std::int64_t drifted_ahead_steps = 0;   ///< steps whose force loop did the next step's kick and drift too
 
 private:
   void update_images_();
@@ -293,6 +305,8 @@ private:
   std::vector<Vec3> wall_point_at_build_m_;
   std::vector<Eigen::Quaterniond> wall_orientation_at_build_;  ///< mesh walls' rotation at the last build
   double max_displacement2_m2_ = std::numeric_limits<double>::infinity();
+  bool particles_drifted_ = false;          ///< the last force loop did the particles' part of kick_drift
+  double drifted_max_displacement2_m2_ = 0.0;  ///< and found this largest squared displacement
   // scratch for rebuilds (kept to avoid re-allocation)
   struct HistoryRecord {
     std::int64_t partner;  // id of j, or wall index
