@@ -321,6 +321,16 @@ TEST(ThreadChunks, AParticleFedOnlyByAnotherChunkIsMixed) {
   EXPECT_EQ(s.force_scratch.mixed, (std::vector<std::uint8_t>{0, 0, 0, 0}));
 }
 
+// Every fifth particle "mixed" (ForceScratch::mixed and the list), for the split-kick tests.
+void mark_every_fifth_mixed(System& s) {
+  s.force_scratch.mixed.assign(s.particles.size(), 0);
+  s.force_scratch.mixed_particles.clear();
+  for (std::size_t i = 0; i < s.particles.size(); i += 5) {
+    s.force_scratch.mixed[i] = 1;
+    s.force_scratch.mixed_particles.push_back(static_cast<std::int32_t>(i));
+  }
+}
+
 // The threaded kick helpers give kick()'s bits for any split: by range (skipping the mixed ones) plus the list.
 TEST(ThreadChunks, SplitHalfKicksGiveTheBitsOfKick) {
   Simulation a, b;
@@ -332,12 +342,7 @@ TEST(ThreadChunks, SplitHalfKicksGiveTheBitsOfKick) {
       s.particles.force_N[i] = Vec3(1e-3 * static_cast<double>(i % 7) - 2e-3, 3e-4, -1e-3 * static_cast<double>(i % 5));
       s.particles.torque_Nm[i] = Vec3(1e-9, -2e-9 * static_cast<double>(i % 3), 5e-10);
     }
-    s.force_scratch.mixed.assign(s.particles.size(), 0);
-    s.force_scratch.mixed_particles.clear();
-    for (std::size_t i = 0; i < s.particles.size(); i += 5) {
-      s.force_scratch.mixed[i] = 1;
-      s.force_scratch.mixed_particles.push_back(static_cast<std::int32_t>(i));
-    }
+    mark_every_fifth_mixed(s);
   }
   const std::vector<Vec3> before = a.system.particles.velocity_m_s;
   a.system.kick();
@@ -364,12 +369,7 @@ TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
       sim->run(10);  // lists built, a bed in motion
       System& s = sim->system;
       s.particles.velocity_m_s[17].x() += push_m / s.settings.dt_s;
-      s.force_scratch.mixed.assign(s.particles.size(), 0);
-      s.force_scratch.mixed_particles.clear();
-      for (std::size_t i = 0; i < s.particles.size(); i += 5) {
-        s.force_scratch.mixed[i] = 1;
-        s.force_scratch.mixed_particles.push_back(static_cast<std::int32_t>(i));
-      }
+      mark_every_fifth_mixed(s);
     }
     const std::vector<Vec3> before = a.system.particles.position_m;
     a.system.kick();
