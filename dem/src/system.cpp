@@ -245,15 +245,12 @@ struct KickDrift {
       if (!(fl & kHoldOmega)) w[c] += hi * t[c];
     }
   }
-  // Returns |x - x_build|^2 for the skin criterion.
+  // The half kick, then x += dt v; returns |x - x_build|^2 for the skin criterion.
   double kick_drift(std::size_t i) const {
-    const std::uint8_t fl = flags[i];
-    const double hm = h * inv_m[i], hi = h * inv_i[i];
+    kick(i);
     double d2 = 0.0;
     for (int a = 0; a < 3; ++a) {
       const std::size_t c = 3 * i + static_cast<std::size_t>(a);
-      if (!(fl & (1u << a))) v[c] += hm * f[c];
-      if (!(fl & kHoldOmega)) w[c] += hi * t[c];
       x[c] += dt * v[c];
       const double d = x[c] - x_build[c];
       d2 += d * d;
