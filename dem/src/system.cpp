@@ -169,8 +169,11 @@ int image_code_search(const Periodicity& P, int t, int sx, int sy, int sz) {
 }  // namespace
 
 // Counting sort of the pair indices by j: ascending k within each j, so ascending owner index i; and each entry's
-// owner.
-void PairList::build_incoming() {
+// owner. Threads: owner range t (about equal entries) counts its entries per j into transpose_fill[t], the
+// prefix over p and t turns the counts into each range's first slot within p (ranges in order), and each range then
+// places its entries from there: the slots, in_split and owner of the serial sort (ThreadChunks,
+// ThreadedTransposeGivesTheSerialSlots). It was a serial 0.2 ms of every rebuild of the 10 044-particle bench.
+void PairList::build_incoming(int threads) {
   const std::size_t n = first.empty() ? 0 : first.size() - 1;
   in_first.assign(n + 1, 0);
   in_split.assign(n, 0);
@@ -178,16 +181,47 @@ void PairList::build_incoming() {
   owner.resize(j.size());
   static std::atomic<std::uint64_t> builds{0};  // unique over all lists (the rebuild swaps two of them)
   generation = ++builds;
-  for (std::int32_t jj : j) ++in_first[static_cast<std::size_t>(jj) + 1];
-  for (std::size_t p = 0; p < n; ++p) in_first[p + 1] += in_first[p];
-  std::vector<std::int32_t> fill(in_first.begin(), in_first.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    in_split[i] = fill[i];  // all pairs of owners < i are placed
-    for (std::int32_t k = first[i]; k < first[i + 1]; ++k) {
-      in_slot[static_cast<std::size_t>(k)] = fill[static_cast<std::size_t>(j[static_cast<std::size_t>(k)])]++;
-      owner[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i);
+  if (n == 0) return;
+  const int T = std::max(1, threads);
+  const auto tn = static_cast<std::size_t>(T);
+  transpose_fill.assign(tn * n, 0);
+  // Owner range t: from the first owner whose entries start at or after t/T of the list.
+  auto range_begin = [&](std::size_t t) -> std::size_t {
+    if (t == 0) return 0;
+    if (t >= tn) return n;
+    const auto target = static_cast<std::int32_t>(j.size() * t / tn);
+    return static_cast<std::size_t>(std::lower_bound(first.begin(), first.end() - 1, target) - first.begin());
+  };
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t i0 = range_begin(t), i1 = range_begin(t + 1);
+    std::int32_t* __restrict fill = transpose_fill.data() + t * n;
+    for (std::int32_t k = first[i0]; k < first[i1]; ++k) ++fill[static_cast<std::size_t>(j[static_cast<std::size_t>(k)])];
+#pragma omp barrier
+#pragma omp single
+    {
+      // Per particle p in order, the ranges in order: each range's first slot for p, and in_first.
+      std::int32_t next = 0;
+      for (std::size_t p = 0; p < n; ++p) {
+        in_first[p] = next;
+        for (std::size_t r = 0; r < tn; ++r) {
+          std::int32_t& c = transpose_fill[r * n + p];
+          const std::int32_t count = c;
+          c = next;
+          next += count;
+        }
+      }
+      in_first[n] = next;
+    }  // implicit barrier
+    for (std::size_t i = i0; i < i1; ++i) {
+      in_split[i] = fill[i];  // all pairs of owners < i are placed
+      for (std::int32_t k = first[i]; k < first[i + 1]; ++k) {
+        in_slot[static_cast<std::size_t>(k)] = fill[static_cast<std::size_t>(j[static_cast<std::size_t>(k)])]++;
+        owner[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i);
+      }
     }
-  }
+  }  // omp parallel
 }
 
 std::size_t thread_range_begin(std::size_t n, const std::vector<double>& share, std::size_t t, std::size_t nt) {
@@ -487,10 +521,8 @@ struct Grid {
   }
 };
 
-Grid make_grid(const std::vector<Vec3>& pts, double cell_size, std::size_t n_particles) {
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const Vec3& x : pts) { lo = lo.cwiseMin(x); hi = hi.cwiseMax(x); }
-  if (pts.empty()) { lo.setZero(); hi.setZero(); }
+// A grid over the box [lo, hi] (the points' bounds) with cells of at least cell_size.
+Grid make_grid(const Vec3& lo, const Vec3& hi, double cell_size, std::size_t n_particles) {
   Grid g;
   g.lo = lo;
   // Bound the number of cells (sparse systems) so the grid never dominates memory.
@@ -507,6 +539,13 @@ Grid make_grid(const std::vector<Vec3>& pts, double cell_size, std::size_t n_par
   // Cells are at least cell_size wide: extend the last cell rather than shrinking cells below the cutoff.
   g.inv_cell = 1.0 / cell_size;
   return g;
+}
+
+Grid make_grid(const std::vector<Vec3>& pts, double cell_size, std::size_t n_particles) {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Vec3& x : pts) { lo = lo.cwiseMin(x); hi = hi.cwiseMax(x); }
+  if (pts.empty()) { lo.setZero(); hi.setZero(); }
+  return make_grid(lo, hi, cell_size, n_particles);
 }
 
 double wall_distance(const Wall& w, const Vec3& x) {
@@ -604,59 +643,113 @@ void System::rebuild_neighbours() {
   std::vector<Vec3>& epos = scratch_.epos;
   std::vector<std::int32_t>& eowner = scratch_.eowner;
   std::vector<std::uint8_t>& ecode = scratch_.ecode;
-  epos.assign(p.position_m.begin(), p.position_m.end());
+  epos.resize(n);
   eowner.resize(n);
-  ecode.assign(n, 0);
-  for (std::size_t i = 0; i < n; ++i) eowner[i] = static_cast<std::int32_t>(i);
+  ecode.resize(n);
   const bool any_periodic = P.sector || P.periodic[0] || P.periodic[1] || P.periodic[2];
-  if (any_periodic) {
-    const double a0 = P.sector_start_rad, a1 = P.sector_start_rad + P.sector_angle_rad;
-    const Vec3 n_lo(-std::sin(a0), std::cos(a0), 0.0), n_hi(std::sin(a1), -std::cos(a1), 0.0);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Vec3& x = p.position_m[i];
-      int opts[4][3], nopt[4];
-      for (int d = 0; d < 3; ++d) {
-        nopt[d] = 1; opts[d][0] = 0;
-        if (!P.periodic[d]) continue;
-        if (x[d] < P.lo[d] + reach) opts[d][nopt[d]++] = 1;
-        if (x[d] >= P.hi[d] - reach) opts[d][nopt[d]++] = -1;
-      }
-      nopt[3] = 1; opts[3][0] = 0;
-      if (P.sector) {
-        const Vec3 r = x - P.axis_point_m;
-        if (r.dot(n_lo) < reach) opts[3][nopt[3]++] = 1;
-        if (r.dot(n_hi) < reach) opts[3][nopt[3]++] = -1;
-      }
-      for (int a = 0; a < nopt[3]; ++a)
-        for (int bx = 0; bx < nopt[0]; ++bx)
-          for (int by = 0; by < nopt[1]; ++by)
-            for (int bz = 0; bz < nopt[2]; ++bz) {
-              const int code = image_code_[static_cast<std::size_t>(((opts[3][a] + 1) * 3 + opts[0][bx] + 1) * 9 +
-                                                                    (opts[1][by] + 1) * 3 + opts[2][bz] + 1)];
-              if (!code) continue;
-              epos.push_back(images_[static_cast<std::size_t>(code)].apply(x));
-              eowner.push_back(static_cast<std::int32_t>(i));
-              ecode.push_back(static_cast<std::uint8_t>(code));
-            }
-    }
+  // Threads: each copies its part of the particles and makes their images into its own list; the lists are
+  // appended in thread order, which is the serial order (images by particle). The grid's bounds are min / max
+  // (exact in any order). Together with the binning below this was a serial 0.25 ms of every rebuild of the bench.
+  scratch_.ghost_parts.resize(static_cast<std::size_t>(T));
+  for (Scratch::GhostPart& gp : scratch_.ghost_parts) {  // a thread the runtime did not start leaves its part empty
+    gp.pos.clear(), gp.owner.clear(), gp.code.clear();
+    gp.lo = Vec3::Constant(std::numeric_limits<double>::infinity()), gp.hi = -gp.lo;
   }
-  const Grid g = make_grid(epos, reach, epos.size());
+  Scratch::GhostPart* const ghost_part = scratch_.ghost_parts.data();
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    Scratch::GhostPart& out = ghost_part[omp_get_thread_num()];
+    const auto [i0, i1] = this_thread_range(n, {});
+    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (std::size_t i = i0; i < i1; ++i) {
+      const Vec3& x = p.position_m[i];
+      epos[i] = x;
+      eowner[i] = static_cast<std::int32_t>(i);
+      ecode[i] = 0;
+      lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+    }
+    if (any_periodic) {
+      const double a0 = P.sector_start_rad, a1 = P.sector_start_rad + P.sector_angle_rad;
+      const Vec3 n_lo(-std::sin(a0), std::cos(a0), 0.0), n_hi(std::sin(a1), -std::cos(a1), 0.0);
+      for (std::size_t i = i0; i < i1; ++i) {
+        const Vec3& x = p.position_m[i];
+        int opts[4][3], nopt[4];
+        for (int d = 0; d < 3; ++d) {
+          nopt[d] = 1; opts[d][0] = 0;
+          if (!P.periodic[d]) continue;
+          if (x[d] < P.lo[d] + reach) opts[d][nopt[d]++] = 1;
+          if (x[d] >= P.hi[d] - reach) opts[d][nopt[d]++] = -1;
+        }
+        nopt[3] = 1; opts[3][0] = 0;
+        if (P.sector) {
+          const Vec3 r = x - P.axis_point_m;
+          if (r.dot(n_lo) < reach) opts[3][nopt[3]++] = 1;
+          if (r.dot(n_hi) < reach) opts[3][nopt[3]++] = -1;
+        }
+        for (int a = 0; a < nopt[3]; ++a)
+          for (int bx = 0; bx < nopt[0]; ++bx)
+            for (int by = 0; by < nopt[1]; ++by)
+              for (int bz = 0; bz < nopt[2]; ++bz) {
+                const int code = image_code_[static_cast<std::size_t>(((opts[3][a] + 1) * 3 + opts[0][bx] + 1) * 9 +
+                                                                      (opts[1][by] + 1) * 3 + opts[2][bz] + 1)];
+                if (!code) continue;
+                const Vec3 image = images_[static_cast<std::size_t>(code)].apply(x);
+                out.pos.push_back(image);
+                out.owner.push_back(static_cast<std::int32_t>(i));
+                out.code.push_back(static_cast<std::uint8_t>(code));
+                lo = lo.cwiseMin(image), hi = hi.cwiseMax(image);
+              }
+      }
+    }
+    out.lo = lo, out.hi = hi;
+  }  // omp parallel
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Scratch::GhostPart& gp : scratch_.ghost_parts) {
+    epos.insert(epos.end(), gp.pos.begin(), gp.pos.end());
+    eowner.insert(eowner.end(), gp.owner.begin(), gp.owner.end());
+    ecode.insert(ecode.end(), gp.code.begin(), gp.code.end());
+    if (gp.lo.x() <= gp.hi.x()) lo = lo.cwiseMin(gp.lo), hi = hi.cwiseMax(gp.hi);  // a thread without particles: none
+  }
+  if (epos.empty()) lo.setZero(), hi.setZero();
+  const Grid g = make_grid(lo, hi, reach, epos.size());
   const int ncell = g.n[0] * g.n[1] * g.n[2];
   std::vector<std::int32_t>& cell_start = scratch_.cell_start;
   std::vector<std::int32_t>& ecell = scratch_.ecell;
   std::vector<std::int32_t>& sorted = scratch_.sorted;
-  cell_start.assign(static_cast<std::size_t>(ncell) + 1, 0);
-  ecell.resize(epos.size());
-  sorted.resize(epos.size());
-  for (std::size_t e = 0; e < epos.size(); ++e) {
-    ecell[e] = g.cell(epos[e]);
-    ++cell_start[static_cast<std::size_t>(ecell[e]) + 1];
-  }
-  for (int c = 0; c < ncell; ++c) cell_start[static_cast<std::size_t>(c) + 1] += cell_start[static_cast<std::size_t>(c)];
+  const std::size_t ne = epos.size(), nc = static_cast<std::size_t>(ncell);
+  cell_start.resize(nc + 1);
+  ecell.resize(ne);
+  sorted.resize(ne);
+  // Stable counting sort of the entries by cell (ascending e within a cell), as PairList::build_incoming: each
+  // thread counts its entry range per cell, the prefix over (cell, thread) gives each range's first place in a cell.
+  std::vector<std::int32_t>& cell_fill = scratch_.cell_fill;
+  cell_fill.assign(static_cast<std::size_t>(T) * nc, 0);
+#pragma omp parallel num_threads(T) if (T > 1)
   {
-    std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
-    for (std::size_t e = 0; e < epos.size(); ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
-  }
+    const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+    const auto [e0, e1] = this_thread_range(ne, {});
+    std::int32_t* __restrict fill = cell_fill.data() + tid * nc;
+    for (std::size_t e = e0; e < e1; ++e) {
+      ecell[e] = g.cell(epos[e]);
+      ++fill[static_cast<std::size_t>(ecell[e])];
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::int32_t next = 0;
+      for (std::size_t c = 0; c < nc; ++c) {
+        cell_start[c] = next;
+        for (std::size_t t = 0; t < nt; ++t) {
+          std::int32_t& f = cell_fill[t * nc + c];
+          const std::int32_t count = f;
+          f = next;
+          next += count;
+        }
+      }
+      cell_start[nc] = next;
+    }  // implicit barrier
+    for (std::size_t e = e0; e < e1; ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
+  }  // omp parallel
 
   // 4. Half list: pair (i, j) kept from the particle with the smaller id; full 27-cell stencil.
   PairList& np = scratch_.pairs;  // double buffer: no allocation once the capacity is reached
@@ -773,7 +866,7 @@ void System::rebuild_neighbours() {
     rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
         (candidates_end - candidates_start) + (std::chrono::steady_clock::now() - carry_start)).count();
   std::swap(pairs, np);
-  pairs.build_incoming();
+  pairs.build_incoming(T);
 
   // 6. Particle-wall candidates and their histories.
   WallList& nw = scratch_.walls;

@@ -288,7 +288,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
     sc.cell.dem.simulation.seed = cbase.cell.dem.simulation.seed + (c.replicate - 1);
     const std::string gkey = replay_group_key(c, method == ConsolidationMethod::after);
     const fs::path presheared = work / (gkey + "_presheared.h5");
-    Progress progress{opt.progress, c.test_id};
+    Progress progress{opt.progress, c.test_id, {}};
     std::size_t sample_counter = 0;
     // One ParaView series per simulated run (the preshear of a group, each branch), so simulated time increases
     // within a series; the displacement field is measured from the start of the current stage (shear bands).

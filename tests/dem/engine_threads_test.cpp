@@ -394,6 +394,44 @@ TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
   }
 }
 
+// The transpose built on owner ranges in parallel (PairList::build_incoming(threads)) is the serial counting sort:
+// checked against the definition (slot of entry k = in_first[j] + the entries before k with the same j; in_split[p]
+// = in_first[p] + those of them owned below p), for a settled bed's list and a small list with empty owners.
+TEST(ThreadChunks, ThreadedTransposeGivesTheSerialSlots) {
+  Simulation sim;
+  build(sim, Case::HertzBox);
+  sim.run(50);
+  PairList small;
+  small.first = {0, 0, 3, 3, 4, 6, 6};
+  small.j = {5, 3, 4, 5, 5, 4};
+  for (const PairList* list : {&sim.system.pairs, &small}) {
+    const std::size_t n = list->first.size() - 1, m = list->j.size();
+    ASSERT_GT(m, 0u);
+    std::vector<std::int32_t> count(n, 0), in_first(n + 1, 0), slot(m), split(n), owner(m);
+    for (std::int32_t jj : list->j) ++count[static_cast<std::size_t>(jj)];
+    for (std::size_t p = 0; p < n; ++p) in_first[p + 1] = in_first[p] + count[p];
+    for (std::size_t p = 0; p < n; ++p) {
+      split[p] = in_first[p];
+      for (std::int32_t k = 0; k < list->first[p]; ++k) split[p] += list->j[static_cast<std::size_t>(k)] == static_cast<std::int32_t>(p);
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::int32_t k = list->first[i]; k < list->first[i + 1]; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        owner[kk] = static_cast<std::int32_t>(i);
+        slot[kk] = in_first[static_cast<std::size_t>(list->j[kk])];
+        for (std::size_t q = 0; q < kk; ++q) slot[kk] += list->j[q] == list->j[kk];
+      }
+    for (const int threads : {1, 2, 3}) {
+      PairList L = *list;
+      L.build_incoming(threads);
+      EXPECT_EQ(L.in_first, in_first) << threads << " threads";
+      EXPECT_EQ(L.in_split, split) << threads << " threads";
+      EXPECT_EQ(L.in_slot, slot) << threads << " threads";
+      EXPECT_EQ(L.owner, owner) << threads << " threads";
+    }
+  }
+}
+
 // Without fixed shares the measured ones are used: one entry per thread, summing to 1, none starved.
 TEST_P(EngineThreads, MeasuredThreadSharesAreUsed) {
   Simulation two;

@@ -201,7 +201,7 @@ template <class Law, bool kBuffered>
   const typename Law::Params* pp = t.particle_pair.data();
   // Software prefetch distance in entries (no effect on the results): j is random in the particle arrays, which the
   // history stream keeps evicting from L2. Entries from prefetch_end on have no entry that far ahead.
-  constexpr std::int32_t kPrefetchEntries = 16;
+  constexpr std::int32_t kPrefetchEntries = 48;
   const std::int32_t prefetch_end = static_cast<std::int32_t>(L.size()) - kPrefetchEntries;
   PairInput* const in = B.input.data();
   PairInput* __restrict out = in;  // slot nb; every tested entry is written there, at most kCapacity per batch
@@ -335,7 +335,7 @@ template <class Law, bool kRecord, bool kAvx2>
   constexpr std::size_t S = PairBatch::kStride;
   double* __restrict ln = B.lanes.block.data();  // field f, lane b: ln[f * S + b] (lanes.hpp, LaneField)
   const double dt = s.settings.dt_s;
-  constexpr std::int32_t kPrefetchPairs = 8;  // software prefetch distance in pairs (no effect on the results)
+  constexpr std::int32_t kPrefetchPairs = 24;  // software prefetch distance in pairs (no effect on the results)
   // The last byte of the history fields the lanes read (ContactHistory's layout): with the first byte, the record's
   // part that the gather reads may span two cache lines (records are 96 bytes, not line-aligned).
   constexpr std::size_t kHistoryLastByte =
@@ -491,7 +491,7 @@ template <class Law, bool kRecord, bool kBuffered>
   const PairInput* __restrict in = B.input.data();
   constexpr std::size_t S = PairBatch::kStride;
   const double* __restrict ln = B.lanes.block.data();
-  constexpr std::int32_t kPrefetchPairs = 8;
+  constexpr std::int32_t kPrefetchPairs = 24;
   const std::int32_t nb = blk.nb;
 
   // Where owner o's sums go.
@@ -882,7 +882,7 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
   const int T = s.threads;
   // One thread: the direct loop (the buffered one costs 13 % more on one thread: bench/README.md, "Threads"),
   // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
-  if (!s.pairs.incoming_valid()) s.pairs.build_incoming();  // PairList::owner (pass 1); the transpose (threads)
+  if (!s.pairs.incoming_valid()) s.pairs.build_incoming(s.threads);  // PairList::owner (pass 1); the transpose (threads)
   if (T <= 1) {
     s.force_scratch.generation = ~std::uint64_t{0};  // the slots are not maintained by the serial loop
     s.force_scratch.chunk_work.clear();              // no thread times to measure the chunks by

@@ -134,8 +134,11 @@ struct PairList {
   /// neighbour test runs over the entries in one flat loop (force_loop.hpp, pass 1).
   std::vector<std::int32_t> owner;
   std::uint64_t generation = 0;
+  std::vector<std::int32_t> transpose_fill;  ///< scratch of build_incoming: [t * N + p], thread t's next slot for p
   std::size_t size() const { return j.size(); }
-  void build_incoming();
+  /// The transpose and `owner`; with threads > 1 on contiguous owner ranges, each counting its entries per j and
+  /// then placing them from its offset within each j (the slots of the lower ranges first): the serial result.
+  void build_incoming(int threads = 1);
   bool incoming_valid() const {
     return !first.empty() && in_first.size() == first.size() && in_slot.size() == j.size() &&
            owner.size() == j.size();
@@ -320,6 +323,14 @@ private:
     std::vector<HistoryRecord> recs, wrecs;
     PairList pairs;
     WallList walls;
+    struct GhostPart {  // one thread's periodic images (entries) and the bounds of its particles and images
+      std::vector<Vec3> pos;
+      std::vector<std::int32_t> owner;
+      std::vector<std::uint8_t> code;
+      Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+    };
+    std::vector<GhostPart> ghost_parts;
+    std::vector<std::int32_t> cell_fill;  ///< [t * cells + c]: thread t's next place in cell c (binning)
   } scratch_;
   std::vector<std::int32_t> scratch_i_, scratch_j_;
 };
