@@ -4,7 +4,8 @@
 # thread unpinned (the issue's plain `--threads 1`), `--threads 2`, and two independent one-thread runs at once,
 # pinned to CPU 0 and 1. Prints the medians and the two-thread ratio against each one-thread figure, and against
 # two ceilings: the sum of the pinned one-thread speeds (each CPU alone) and the sum of the side-by-side pair (both
-# CPUs busy at once, as two threads keep them: a host that slows one vCPU while the other runs shows here).
+# CPUs busy at once, as two threads keep them: a host that slows one vCPU while the other runs shows here), and the
+# core-to-core latency between CPU 0 and 1 before and after (bench/core_latency.cpp).
 # Usage: bench/threads.sh [ROUNDS=5] [RSTDEM=build/pipeline/rstdem] [SHEAR_STEPS=3000]
 set -euo pipefail
 rounds=${1:-5}
@@ -16,6 +17,18 @@ if [ "$cpus" -lt 2 ]; then echo "bench/threads.sh: needs 2 CPUs, this machine ha
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$rstdem" bench shear-box --settle-steps 10000 --shear-steps 100 --save-settled "$work/settled.h5" > /dev/null
+# The host's placement of the two CPUs (bench/core_latency.cpp): what a cache line between them costs, before and
+# after the rounds (a VM's vCPUs may move).
+latency() {
+  if [ -x "$here/../build/bench/core_latency" ]; then
+    "$here/../build/bench/core_latency" 0 1
+  elif [ -x "$work/core_latency" ] || ${CXX:-c++} -O2 -pthread "$here/core_latency.cpp" -o "$work/core_latency" 2> /dev/null; then
+    "$work/core_latency" 0 1
+  else
+    echo "core-to-core latency: not measured (no C++ compiler for bench/core_latency.cpp)"
+  fi
+}
+latency_before=$(latency)
 run() {  # label, then the command prefix
   local label=$1; shift
   "$@" "$rstdem" bench shear-box --from-settled "$work/settled.h5" --shear-steps "$steps" $threads_opt |
@@ -28,13 +41,19 @@ for r in $(seq "$rounds"); do
   run unpinned env
   threads_opt="--threads 2"
   run threads2 env
+  # the host's placement right after this round's two-thread run (one line per round)
+  latency | sed -n 's/.*one-way cache-line transfer \([0-9]*\) ns.*/latency \1/p' >> "$work/latency"
   threads_opt="--threads 1"
   run pair0 taskset -c 0 & run pair1 taskset -c 1; wait
 done
 echo "uptime: $(uptime)"
-python3 - "$work/log" <<'PY'
+echo "before the rounds: $latency_before"
+echo "after the rounds:  $(latency)"
+touch "$work/latency"
+python3 - "$work/log" "$work/latency" <<'PY'
 import statistics, sys
 rates, energies = {}, set()
+latencies = [float(line.split()[1]) for line in open(sys.argv[2])]
 for line in open(sys.argv[1]):
     label, rate, ke = line.split(None, 2)
     rates.setdefault(label, []).append(float(rate))
@@ -55,5 +74,8 @@ print(f'two one-thread runs side by side: sum median {side:.3e} ({len(pairs)} pa
 print(f'two threads / (the side-by-side sum): {100 * two / side:.0f} %')
 print(f'the CPUs differ by {fast / slow:.2f}x; twice the efficiency against the CPUs alone: {2 * two / (fast + slow):.2f}x'
       f' (what that efficiency gives on two equal, independent cores)')
+if latencies:
+    print('two-thread runs, round by round (1e6 particle-steps/s) with the core-to-core latency after each: ' +
+          ', '.join(f'{r / 1e6:.2f} ({l:.0f} ns)' for r, l in zip(rates['threads2'], latencies)))
 print('same kinetic energy in every run (bit-identical results):', 'yes' if len(energies) == 1 else f'NO: {energies}')
 PY
