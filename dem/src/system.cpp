@@ -168,6 +168,26 @@ int image_code_search(const Periodicity& P, int t, int sx, int sy, int sz) {
 }
 }  // namespace
 
+namespace {
+// The middle step of a counting sort split by threads (each counts the items of one contiguous range, the ranges
+// in thread order): fill[t * bins + b], thread t's count of bin b, becomes the place of its first item in bin b,
+// and start[b] the bin's first place (start[bins]: the total). Bins ascending and, within a bin, the threads
+// ascending: the places of the serial stable sort.
+void counts_to_places(std::int32_t* fill, std::size_t bins, std::size_t threads, std::int32_t* start) {
+  std::int32_t next = 0;
+  for (std::size_t b = 0; b < bins; ++b) {
+    start[b] = next;
+    for (std::size_t t = 0; t < threads; ++t) {
+      std::int32_t& f = fill[t * bins + b];
+      const std::int32_t count = f;
+      f = next;
+      next += count;
+    }
+  }
+  start[bins] = next;
+}
+}  // namespace
+
 // Counting sort of the pair indices by j: ascending k within each j, so ascending owner index i; and each entry's
 // owner. Threads: owner range t (about equal entries) counts its entries per j into transpose_fill[t], the
 // prefix over p and t turns the counts into each range's first slot within p (ranges in order), and each range then
@@ -183,37 +203,24 @@ void PairList::build_incoming(int threads) {
   generation = ++builds;
   if (n == 0) return;
   const int T = std::max(1, threads);
-  const auto tn = static_cast<std::size_t>(T);
-  transpose_fill.assign(tn * n, 0);
-  // Owner range t: from the first owner whose entries start at or after t/T of the list.
-  auto range_begin = [&](std::size_t t) -> std::size_t {
-    if (t == 0) return 0;
-    if (t >= tn) return n;
-    const auto target = static_cast<std::int32_t>(j.size() * t / tn);
-    return static_cast<std::size_t>(std::lower_bound(first.begin(), first.end() - 1, target) - first.begin());
-  };
+  transpose_fill.assign(static_cast<std::size_t>(T) * n, 0);
 #pragma omp parallel num_threads(T) if (T > 1)
   {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    // Owner range t of the threads the runtime started: from the first owner whose entries start at or after t/nt
+    // of the list.
+    const auto t = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+    auto range_begin = [&](std::size_t r) -> std::size_t {
+      if (r == 0) return 0;
+      if (r >= nt) return n;
+      const auto target = static_cast<std::int32_t>(j.size() * r / nt);
+      return static_cast<std::size_t>(std::lower_bound(first.begin(), first.end() - 1, target) - first.begin());
+    };
     const std::size_t i0 = range_begin(t), i1 = range_begin(t + 1);
     std::int32_t* __restrict fill = transpose_fill.data() + t * n;
     for (std::int32_t k = first[i0]; k < first[i1]; ++k) ++fill[static_cast<std::size_t>(j[static_cast<std::size_t>(k)])];
 #pragma omp barrier
 #pragma omp single
-    {
-      // Per particle p in order, the ranges in order: each range's first slot for p, and in_first.
-      std::int32_t next = 0;
-      for (std::size_t p = 0; p < n; ++p) {
-        in_first[p] = next;
-        for (std::size_t r = 0; r < tn; ++r) {
-          std::int32_t& c = transpose_fill[r * n + p];
-          const std::int32_t count = c;
-          c = next;
-          next += count;
-        }
-      }
-      in_first[n] = next;
-    }  // implicit barrier
+    counts_to_places(transpose_fill.data(), n, nt, in_first.data());  // and its implicit barrier
     for (std::size_t i = i0; i < i1; ++i) {
       in_split[i] = fill[i];  // all pairs of owners < i are placed
       for (std::int32_t k = first[i]; k < first[i + 1]; ++k) {
@@ -735,19 +742,7 @@ void System::rebuild_neighbours() {
     }
 #pragma omp barrier
 #pragma omp single
-    {
-      std::int32_t next = 0;
-      for (std::size_t c = 0; c < nc; ++c) {
-        cell_start[c] = next;
-        for (std::size_t t = 0; t < nt; ++t) {
-          std::int32_t& f = cell_fill[t * nc + c];
-          const std::int32_t count = f;
-          f = next;
-          next += count;
-        }
-      }
-      cell_start[nc] = next;
-    }  // implicit barrier
+    counts_to_places(cell_fill.data(), nc, nt, cell_start.data());  // and its implicit barrier
     for (std::size_t e = e0; e < e1; ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
   }  // omp parallel
 

@@ -11,6 +11,7 @@
 #include <type_traits>
 #include <vector>
 
+#include <omp.h>
 #include <unistd.h>
 
 #include "engine_test_util.hpp"
@@ -396,7 +397,8 @@ TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
 
 // The transpose built on owner ranges in parallel (PairList::build_incoming(threads)) is the serial counting sort:
 // checked against the definition (slot of entry k = in_first[j] + the entries before k with the same j; in_split[p]
-// = in_first[p] + those of them owned below p), for a settled bed's list and a small list with empty owners.
+// = in_first[p] + those of them owned below p), for a settled bed's list and a small list with empty owners, also
+// when the runtime starts fewer threads than asked.
 TEST(ThreadChunks, ThreadedTransposeGivesTheSerialSlots) {
   Simulation sim;
   build(sim, Case::HertzBox);
@@ -428,6 +430,19 @@ TEST(ThreadChunks, ThreadedTransposeGivesTheSerialSlots) {
       EXPECT_EQ(L.in_split, split) << threads << " threads";
       EXPECT_EQ(L.in_slot, slot) << threads << " threads";
       EXPECT_EQ(L.owner, owner) << threads << " threads";
+      // Fewer threads than asked (a call inside a parallel region, where the runtime starts one): the same result.
+      PairList nested = *list;
+      const int levels = omp_get_max_active_levels();
+      omp_set_max_active_levels(1);
+#pragma omp parallel num_threads(2)
+      {
+#pragma omp single
+        nested.build_incoming(threads);
+      }
+      omp_set_max_active_levels(levels);
+      EXPECT_EQ(nested.in_first, in_first) << threads << " threads asked, nested";
+      EXPECT_EQ(nested.in_slot, slot) << threads << " threads asked, nested";
+      EXPECT_EQ(nested.in_split, split) << threads << " threads asked, nested";
     }
   }
 }
