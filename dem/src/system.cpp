@@ -663,6 +663,7 @@ void System::rebuild_neighbours() {
     gp.lo = Vec3::Constant(std::numeric_limits<double>::infinity()), gp.hi = -gp.lo;
   }
   Scratch::GhostPart* const ghost_part = scratch_.ghost_parts.data();
+  const auto ghosts_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     Scratch::GhostPart& out = ghost_part[omp_get_thread_num()];
@@ -710,6 +711,7 @@ void System::rebuild_neighbours() {
     }
     out.lo = lo, out.hi = hi;
   }  // omp parallel
+  const auto ghosts_end = std::chrono::steady_clock::now();
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const Scratch::GhostPart& gp : scratch_.ghost_parts) {
     epos.insert(epos.end(), gp.pos.begin(), gp.pos.end());
@@ -731,6 +733,7 @@ void System::rebuild_neighbours() {
   // thread counts its entry range per cell, the prefix over (cell, thread) gives each range's first place in a cell.
   std::vector<std::int32_t>& cell_fill = scratch_.cell_fill;
   cell_fill.assign(static_cast<std::size_t>(T) * nc, 0);
+  const auto binning_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
@@ -745,6 +748,9 @@ void System::rebuild_neighbours() {
     counts_to_places(cell_fill.data(), nc, nt, cell_start.data());  // and its implicit barrier
     for (std::size_t e = e0; e < e1; ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
   }  // omp parallel
+  if (T > 1)
+    rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
+        (ghosts_end - ghosts_start) + (std::chrono::steady_clock::now() - binning_start)).count();
 
   // 4. Half list: pair (i, j) kept from the particle with the smaller id; full 27-cell stencil.
   PairList& np = scratch_.pairs;  // double buffer: no allocation once the capacity is reached
@@ -861,7 +867,11 @@ void System::rebuild_neighbours() {
     rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
         (candidates_end - candidates_start) + (std::chrono::steady_clock::now() - carry_start)).count();
   std::swap(pairs, np);
+  const auto transpose_start = std::chrono::steady_clock::now();
   pairs.build_incoming(T);
+  if (T > 1)
+    rebuild_parallel_ns +=
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - transpose_start).count();
 
   // 6. Particle-wall candidates and their histories.
   WallList& nw = scratch_.walls;
