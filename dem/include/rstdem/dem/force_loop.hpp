@@ -513,9 +513,21 @@ template <class Law, bool kRecord, bool kBuffered>
   if (cur.carrying) sum_target(current, flush_f, flush_t);
   for (std::int32_t b = 0; b < nb; ++b) {
     if (b + kPrefetchPairs < nb) {
-      const auto jp = static_cast<std::size_t>(nj[in[b + kPrefetchPairs].entry]);
-      __builtin_prefetch(&f[jp], 1);
-      __builtin_prefetch(&tq[jp], 1);
+      // Where this pair's half for j will be written: f/tq, or for a mixed j of the threaded loop its slots, which
+      // the gathering thread read last step, so that the write has to fetch the line back from its core
+      // (bench/README.md, "Where the two-thread time goes").
+      const std::int32_t kp = in[b + kPrefetchPairs].entry;
+      const auto jp = static_cast<std::size_t>(nj[kp]);
+      const double* to_f = f[jp].data();
+      const double* to_t = tq[jp].data();
+      if constexpr (kBuffered) {
+        const bool to_slot = mixed[jp] != 0;
+        const auto qp = static_cast<std::size_t>(slot[kp]);
+        to_f = to_slot ? pf_j[qp].data() : to_f;
+        to_t = to_slot ? pt_j[qp].data() : to_t;
+      }
+      __builtin_prefetch(to_f, 1);
+      __builtin_prefetch(to_t, 1);
     }
     const auto o = static_cast<std::size_t>(in[b].owner);
     std::uint32_t changed = o != current;
@@ -943,8 +955,8 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
       if (kick) max_d2 = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
       lap(ForceScratch::kBusyKick);
 #pragma omp barrier
+      lap(ForceScratch::kBusyBarrier);
       // The mixed particles, by the shares: the pair sums, then the walls and the kick.
-      phase_start = Clock::now();
       const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
       detail::gather_pairs(s, m0, m1);
       detail::mixed_walls<Law, kRecord>(s, t, m0, m1);
