@@ -56,7 +56,7 @@ int cmd_bench(int argc, char** argv) {
     std::printf("time, phase %s: forces and second half kick %.3f s, rebuilds %.3f s (%.3f s of it in parallel regions), other %.3f s\n",
                 name, p.force_time_s, p.rebuild_time_s, p.rebuild_parallel_time_s,
                 p.wall_time_s - p.force_time_s - p.rebuild_time_s);
-    constexpr std::size_t K = dem::ForceScratch::kBusyPhases;
+    constexpr std::size_t K = dem::ForceScratch::kBusyStride;
     for (std::size_t t = 0; K * (t + 1) <= p.thread_busy_s.size(); ++t) {
       const double* b = &p.thread_busy_s[K * t];
       std::printf("time, phase %s, thread %zu: pair passes %.3f s, walls %.3f s, kick %.3f s, then the mixed particles %.3f s "

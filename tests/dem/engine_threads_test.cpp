@@ -455,7 +455,7 @@ TEST_P(EngineThreads, MeasuredThreadSharesAreUsed) {
   ASSERT_EQ(fs.thread_share.size(), 2u);
   EXPECT_NEAR(fs.thread_share[0] + fs.thread_share[1], 1.0, 1e-12);
   EXPECT_GE(std::min(fs.thread_share[0], fs.thread_share[1]), 0.1);
-  constexpr std::size_t K = ForceScratch::kBusyPhases;
+  constexpr std::size_t K = ForceScratch::kBusyStride;
   ASSERT_EQ(fs.thread_busy_ns.size(), 2 * K);
   EXPECT_GT(fs.thread_busy_ns[ForceScratch::kBusyPairs], 0);
   EXPECT_GT(fs.thread_busy_ns[K + ForceScratch::kBusyPairs], 0);

@@ -767,7 +767,7 @@ void mixed_walls(System& s, const LawTables<Law>& t, std::size_t m0, std::size_t
 // Thread t's time before the barrier (pair passes, the unmixed particles' walls and kick), which its chunk's work
 // measures; the mixed particles after the barrier are split by the same shares.
 inline std::int64_t chunk_busy_ns(const ForceScratch& fs, std::size_t t) {
-  const std::int64_t* b = &fs.thread_busy_ns[ForceScratch::kBusyPhases * t];
+  const std::int64_t* b = &fs.thread_busy_ns[ForceScratch::kBusyStride * t];
   return b[ForceScratch::kBusyPairs] + b[ForceScratch::kBusyWalls] + b[ForceScratch::kBusyKick];
 }
 
@@ -799,7 +799,7 @@ inline void make_pair_chunks(System& s, int T) {
   if (fs.fixed_thread_share.size() == tn) {
     fs.thread_share = fs.fixed_thread_share;
   } else if (fs.chunk_work.size() == tn && fs.busy_at_chunking.size() == tn &&
-             fs.thread_busy_ns.size() == ForceScratch::kBusyPhases * tn) {
+             fs.thread_busy_ns.size() == ForceScratch::kBusyStride * tn) {
     std::vector<std::int64_t> busy(tn);
     for (std::size_t t = 0; t < tn; ++t) busy[t] = chunk_busy_ns(fs, t) - fs.busy_at_chunking[t];
     estimate_thread_shares(fs.chunk_work, busy, fs.thread_share);
@@ -815,7 +815,7 @@ inline void make_pair_chunks(System& s, int T) {
   }
   fs.chunk_work.resize(tn);
   for (std::size_t c = 0; c < tn; ++c) fs.chunk_work[c] = cum[fs.pair_chunk[c + 1]] - cum[fs.pair_chunk[c]];
-  fs.thread_busy_ns.resize(ForceScratch::kBusyPhases * tn, 0);
+  fs.thread_busy_ns.resize(ForceScratch::kBusyStride * tn, 0);
   fs.busy_at_chunking.resize(tn);
   for (std::size_t c = 0; c < tn; ++c) fs.busy_at_chunking[c] = chunk_busy_ns(fs, c);
 }
@@ -939,7 +939,7 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
       const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
-      std::int64_t* busy_ns = &fs.thread_busy_ns[ForceScratch::kBusyPhases * tid];
+      std::int64_t* busy_ns = &fs.thread_busy_ns[ForceScratch::kBusyStride * tid];
       auto phase_start = Clock::now();
       const auto lap = [&](std::size_t phase) {
         const auto now = Clock::now();

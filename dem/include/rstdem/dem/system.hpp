@@ -176,12 +176,16 @@ struct ForceScratch {
   std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
   int mixed_threads = 0;
   std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
-  /// Diagnostics for benchmarks (threads > 1): [kBusyPhases t + k] ns thread t spent in phase k (BusyPhase) of
+  /// Diagnostics for benchmarks (threads > 1): [kBusyStride t + k] ns thread t spent in phase k (BusyPhase) of
   /// compute_forces: before the barrier its chunk's pair passes, the wall contacts and the half kick of the chunk's
   /// unmixed particles; its wait at the barrier (kBusyBarrier: not busy; the other thread's lateness and the
   /// barrier itself); after it, its share of the mixed particles (gather, wall contacts, kick). The rest of
   /// `force_ns` is the fork and join, the wait at the join and serial work.
   enum BusyPhase : std::size_t { kBusyPairs, kBusyWalls, kBusyKick, kBusyMixed, kBusyBarrier, kBusyPhases };
+  /// Thread t's counters start at kBusyStride t: 128 bytes apart, so that no two threads write one cache line at
+  /// every phase change (the vector is 16-byte aligned; that would have cost a line transfer per phase and thread).
+  static constexpr std::size_t kBusyStride = 16;
+  static_assert(kBusyPhases + 2 <= kBusyStride);
   std::vector<std::int64_t> thread_busy_ns;
   /// [t]: thread t's share of the pair work, of the integration and of the list build's candidate search, from
   /// the measured speeds (estimate_thread_shares). Decides who computes what, never the bits.
