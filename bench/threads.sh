@@ -5,7 +5,8 @@
 # pinned to CPU 0 and 1. Prints the medians and the two-thread ratio against each one-thread figure, and against
 # two ceilings: the sum of the pinned one-thread speeds (each CPU alone) and the sum of the side-by-side pair (both
 # CPUs busy at once, as two threads keep them: a host that slows one vCPU while the other runs shows here), and the
-# core-to-core latency between CPU 0 and 1 before and after (bench/core_latency.cpp).
+# core-to-core latency between CPU 0 and 1 before and after (bench/core_latency.cpp), and how often each CPU is taken
+# away before and after (bench/cpu_gaps.cpp).
 # Usage: bench/threads.sh [ROUNDS=5] [RSTDEM=build/pipeline/rstdem] [SHEAR_STEPS=3000]
 set -euo pipefail
 rounds=${1:-5}
@@ -28,7 +29,19 @@ latency() {
     echo "core-to-core latency: not measured (no C++ compiler for bench/core_latency.cpp)"
   fi
 }
+# How often the host takes each CPU away, and for how long (bench/cpu_gaps.cpp): two threads in lock step wait for
+# each other's gaps.
+gaps() {
+  if [ -x "$here/../build/bench/cpu_gaps" ]; then
+    "$here/../build/bench/cpu_gaps" "$1" 1
+  elif [ -x "$work/cpu_gaps" ] || ${CXX:-c++} -O2 -pthread "$here/cpu_gaps.cpp" -o "$work/cpu_gaps" 2> /dev/null; then
+    "$work/cpu_gaps" "$1" 1
+  else
+    echo "CPU $1 gaps: not measured (no C++ compiler for bench/cpu_gaps.cpp)"
+  fi
+}
 latency_before=$(latency)
+gaps_before="$(gaps 0); $(gaps 1)"
 run() {  # label, then the command prefix
   local label=$1; shift
   "$@" "$rstdem" bench shear-box --from-settled "$work/settled.h5" --shear-steps "$steps" $threads_opt |
@@ -49,6 +62,8 @@ done
 echo "uptime: $(uptime)"
 echo "before the rounds: $latency_before"
 echo "after the rounds:  $(latency)"
+echo "before the rounds: $gaps_before"
+echo "after the rounds:  $(gaps 0); $(gaps 1)"
 touch "$work/latency"
 python3 - "$work/log" "$work/latency" <<'PY'
 import statistics, sys
