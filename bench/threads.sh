@@ -62,8 +62,8 @@ done
 echo "uptime: $(uptime)"
 echo "before the rounds: $latency_before"
 echo "after the rounds:  $(latency)"
-echo "before the rounds: $gaps_before"
-echo "after the rounds:  $(gaps 0); $(gaps 1)"
+echo "CPU gaps before the rounds: $gaps_before"
+echo "CPU gaps after the rounds:  $(gaps 0); $(gaps 1)"
 touch "$work/latency"
 python3 - "$work/log" "$work/latency" <<'PY'
 import statistics, sys

@@ -461,6 +461,9 @@ TEST_P(EngineThreads, MeasuredThreadSharesAreUsed) {
   EXPECT_GT(fs.thread_busy_ns[K + ForceScratch::kBusyPairs], 0);
   EXPECT_GT(fs.thread_busy_ns[ForceScratch::kBusyKick] + fs.thread_busy_ns[K + ForceScratch::kBusyKick], 0)
       << "the half kick runs in the threaded force loop";
+  EXPECT_GT(fs.thread_busy_ns[ForceScratch::kBusyBarrier] + fs.thread_busy_ns[K + ForceScratch::kBusyBarrier], 0)
+      << "the wait at the mid-step barrier is recorded";
+  EXPECT_EQ(fs.thread_busy_ns[ForceScratch::kBusyPhases], 0) << "thread 0's padding is never written";
 }
 
 // The contact lanes (contact/lanes.hpp: the law evaluated for a batch of pairs in SIMD lanes) against the same law
