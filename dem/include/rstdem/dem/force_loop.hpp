@@ -5,10 +5,12 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <thread>
 #include <vector>
 
 #include "rstdem/dem/mesh.hpp"
@@ -655,7 +657,7 @@ inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
 // into f/tq (a chunk holds all contacts of its particles); the reaction on the wall into f/tq of the wall
 // (serial) or into the per-contact buffers, summed per wall in contact order afterwards (threads).
 // `mixed`: -1 every contact, 0 (1) only those of unmixed (mixed) particles (ForceScratch::mixed), so that a thread
-// can add its unmixed particles' wall forces before the barrier that the mixed ones wait for.
+// can add its unmixed particles' wall forces before the (split) barrier that the mixed ones wait for.
 template <class Law, bool kRecord, bool kBuffered>
 [[gnu::flatten]] void wall_range(System& s, const LawTables<Law>& t, std::size_t c0, std::size_t c1, int mixed = -1) {
   using contact::PairForce;
@@ -933,6 +935,7 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
     if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
     const bool kick = after != AfterForces::kNothing, drift_ahead = after == AfterForces::kKickDrift;
     double max_d2 = 0.0;
+    alignas(64) std::int64_t pair_passes_done = 0;  // threads whose pair passes are done (std::atomic_ref)
 #pragma omp parallel num_threads(T) reduction(max : max_d2)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
@@ -947,6 +950,8 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
         phase_start = now;
       };
       detail::pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
+      // Arrive (the split barrier below): this thread's slots and own sums are written.
+      std::atomic_ref<std::int64_t>(pair_passes_done).fetch_add(1, std::memory_order_release);
       lap(ForceScratch::kBusyPairs);
       // An unmixed particle's pairs are all this chunk's: its walls (after its pairs, the serial order) and its
       // kick need no other thread, so they fill the time until the other chunks' slots are written.
@@ -954,7 +959,20 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
       lap(ForceScratch::kBusyWalls);
       if (kick) max_d2 = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
       lap(ForceScratch::kBusyKick);
-#pragma omp barrier
+      // Wait: the mixed particles need every thread's pair passes, not their walls and kicks, which touch only
+      // unmixed particles. So a thread waits for the others' arrivals after its own walls and kick: a partner
+      // that is late by less than those (about 50 us a step in the bench) costs nothing here, and there is no
+      // futex call (libgomp's barrier makes one every time: 2.2-2.4 us a step here, bench/README.md, "The
+      // waits"). Spinning, then yielding, so that more threads than cores still progress.
+      {
+        const std::atomic_ref<std::int64_t> done(pair_passes_done);
+        for (int spins = 0; done.load(std::memory_order_acquire) < static_cast<std::int64_t>(nt);) {
+#if defined(__x86_64__) || defined(__i386__)
+          __builtin_ia32_pause();
+#endif
+          if (++spins > 4096) std::this_thread::yield();
+        }
+      }
       lap(ForceScratch::kBusyBarrier);
       // The mixed particles, by the shares: the pair sums, then the walls and the kick.
       const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];

@@ -178,8 +178,8 @@ struct ForceScratch {
   std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
   /// Diagnostics for benchmarks (threads > 1): [kBusyStride t + k] ns thread t spent in phase k (BusyPhase) of
   /// compute_forces: before the barrier its chunk's pair passes, the wall contacts and the half kick of the chunk's
-  /// unmixed particles; its wait at the barrier (kBusyBarrier: not busy; the other thread's lateness and the
-  /// barrier itself); after it, its share of the mixed particles (gather, wall contacts, kick). The rest of
+  /// unmixed particles; its wait at the split barrier for the other threads' pair passes (kBusyBarrier: not busy);
+  /// after it, its share of the mixed particles (gather, wall contacts, kick). The rest of
   /// `force_ns` is the fork and join, the wait at the join and serial work.
   enum BusyPhase : std::size_t { kBusyPairs, kBusyWalls, kBusyKick, kBusyMixed, kBusyBarrier, kBusyPhases };
   /// Thread t's counters start at kBusyStride t: 128 bytes apart, so that no two threads write one cache line at
