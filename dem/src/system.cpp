@@ -729,6 +729,16 @@ void System::rebuild_neighbours() {
   cell_start.resize(nc + 1);
   ecell.resize(ne);
   sorted.resize(ne);
+  std::vector<Vec3>& binned_pos = scratch_.binned_pos;
+  std::vector<std::int32_t>& binned_owner = scratch_.binned_owner;
+  std::vector<std::int64_t>& binned_id = scratch_.binned_id;
+  std::vector<double>& binned_radius = scratch_.binned_radius;
+  std::vector<std::uint8_t>& binned_code = scratch_.binned_code;
+  binned_pos.resize(ne);
+  binned_owner.resize(ne);
+  binned_id.resize(ne);
+  binned_radius.resize(ne);
+  binned_code.resize(ne);
   // Stable counting sort of the entries by cell (ascending e within a cell), as PairList::build_incoming: each
   // thread counts its entry range per cell, the prefix over (cell, thread) gives each range's first place in a cell.
   std::vector<std::int32_t>& cell_fill = scratch_.cell_fill;
@@ -747,6 +757,18 @@ void System::rebuild_neighbours() {
 #pragma omp single
     counts_to_places(cell_fill.data(), nc, nt, cell_start.data());  // and its implicit barrier
     for (std::size_t e = e0; e < e1; ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
+#pragma omp barrier
+    // The entries in cell order with what the candidate test reads of them, so that its inner loop over a cell
+    // reads consecutive memory (through sorted, eowner and the particle arrays it was 6 ns a candidate).
+    for (std::size_t b = e0; b < e1; ++b) {
+      const auto e = static_cast<std::size_t>(sorted[b]);
+      const auto j = static_cast<std::size_t>(eowner[e]);
+      binned_pos[b] = epos[e];
+      binned_owner[b] = static_cast<std::int32_t>(j);
+      binned_id[b] = p.id[j];
+      binned_radius[b] = p.radius_m[j];
+      binned_code[b] = ecode[e];
+    }
   }  // omp parallel
   if (T > 1)
     rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -806,14 +828,13 @@ void System::rebuild_neighbours() {
           std::int32_t* oj = out_j.data();
           std::uint8_t* oi = out_image.data();
           for (std::int32_t s = s0; s < s1; ++s) {
-            const auto e = static_cast<std::size_t>(sorted[static_cast<std::size_t>(s)]);
-            const auto j = static_cast<std::size_t>(eowner[e]);
-            const double cut = ri + p.radius_m[j] + max_interaction_range_m + settings.skin_m;
-            std::uint32_t keep = static_cast<std::uint32_t>(p.id[j] > idi) &
-                                 static_cast<std::uint32_t>(!((xi - epos[e]).squaredNorm() >= cut * cut));
+            const auto b = static_cast<std::size_t>(s);
+            const double cut = ri + binned_radius[b] + max_interaction_range_m + settings.skin_m;
+            std::uint32_t keep = static_cast<std::uint32_t>(binned_id[b] > idi) &
+                                 static_cast<std::uint32_t>(!((xi - binned_pos[b]).squaredNorm() >= cut * cut));
             asm("" : "+r"(keep));  // one value, not two jumps (as in the force loop's separation test)
-            oj[count] = static_cast<std::int32_t>(j);
-            oi[count] = ecode[e];
+            oj[count] = binned_owner[b];
+            oi[count] = binned_code[b];
             count += keep;
           }
         }

@@ -336,6 +336,13 @@ private:
     };
     std::vector<GhostPart> ghost_parts;
     std::vector<std::int32_t> cell_fill;  ///< [t * cells + c]: thread t's next place in cell c (binning)
+    /// [s]: the entry sorted[s] in cell order, with its owner's id and radius (the candidate search reads these
+    /// contiguously instead of through sorted, eowner and the particle arrays)
+    std::vector<Vec3> binned_pos;
+    std::vector<std::int32_t> binned_owner;
+    std::vector<std::int64_t> binned_id;
+    std::vector<double> binned_radius;
+    std::vector<std::uint8_t> binned_code;
   } scratch_;
   std::vector<std::int32_t> scratch_i_, scratch_j_;
 };
