@@ -724,11 +724,9 @@ void System::rebuild_neighbours() {
   const int ncell = g.n[0] * g.n[1] * g.n[2];
   std::vector<std::int32_t>& cell_start = scratch_.cell_start;
   std::vector<std::int32_t>& ecell = scratch_.ecell;
-  std::vector<std::int32_t>& sorted = scratch_.sorted;
   const std::size_t ne = epos.size(), nc = static_cast<std::size_t>(ncell);
   cell_start.resize(nc + 1);
   ecell.resize(ne);
-  sorted.resize(ne);
   std::vector<Vec3>& binned_pos = scratch_.binned_pos;
   std::vector<std::int32_t>& binned_owner = scratch_.binned_owner;
   std::vector<std::int64_t>& binned_id = scratch_.binned_id;
@@ -756,12 +754,11 @@ void System::rebuild_neighbours() {
 #pragma omp barrier
 #pragma omp single
     counts_to_places(cell_fill.data(), nc, nt, cell_start.data());  // and its implicit barrier
-    for (std::size_t e = e0; e < e1; ++e) sorted[static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++)] = static_cast<std::int32_t>(e);
-#pragma omp barrier
-    // The entries in cell order with what the candidate test reads of them, so that its inner loop over a cell
-    // reads consecutive memory (through sorted, eowner and the particle arrays it was 6 ns a candidate).
-    for (std::size_t b = e0; b < e1; ++b) {
-      const auto e = static_cast<std::size_t>(sorted[b]);
+    // Each entry goes to its place in cell order with what the candidate test reads of it, so that the test's
+    // inner loop over a cell reads consecutive memory (through an index array, the owner and the particle
+    // arrays it was 6 ns a candidate).
+    for (std::size_t e = e0; e < e1; ++e) {
+      const auto b = static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++);
       const auto j = static_cast<std::size_t>(eowner[e]);
       binned_pos[b] = epos[e];
       binned_owner[b] = static_cast<std::int32_t>(j);

@@ -967,10 +967,14 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
       {
         const std::atomic_ref<std::int64_t> done(pair_passes_done);
         for (int spins = 0; done.load(std::memory_order_acquire) < static_cast<std::int64_t>(nt);) {
+          if (spins < 4096) {
+            ++spins;
 #if defined(__x86_64__) || defined(__i386__)
-          __builtin_ia32_pause();
+            __builtin_ia32_pause();
 #endif
-          if (++spins > 4096) std::this_thread::yield();
+          } else {
+            std::this_thread::yield();
+          }
         }
       }
       lap(ForceScratch::kBusyBarrier);

@@ -322,7 +322,7 @@ private:
   };
   struct Scratch {
     std::vector<Vec3> epos;
-    std::vector<std::int32_t> eowner, cell_start, ecell, sorted;
+    std::vector<std::int32_t> eowner, cell_start, ecell;
     std::vector<std::uint8_t> ecode;
     std::vector<std::int64_t> rec_owner, wrec_owner;
     std::vector<HistoryRecord> recs, wrecs;
@@ -336,8 +336,9 @@ private:
     };
     std::vector<GhostPart> ghost_parts;
     std::vector<std::int32_t> cell_fill;  ///< [t * cells + c]: thread t's next place in cell c (binning)
-    /// [s]: the entry sorted[s] in cell order, with its owner's id and radius (the candidate search reads these
-    /// contiguously instead of through sorted, eowner and the particle arrays)
+    /// [s]: the entries (epos, eowner, ecode) in cell order (a stable counting sort: ascending entry within a
+    /// cell; cell c's are [cell_start[c], cell_start[c+1])), with their owner's id and radius, which the candidate
+    /// search reads consecutively
     std::vector<Vec3> binned_pos;
     std::vector<std::int32_t> binned_owner;
     std::vector<std::int64_t> binned_id;
