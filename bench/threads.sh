@@ -18,28 +18,23 @@ if [ "$cpus" -lt 2 ]; then echo "bench/threads.sh: needs 2 CPUs, this machine ha
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$rstdem" bench shear-box --settle-steps 10000 --shear-steps 100 --save-settled "$work/settled.h5" > /dev/null
+# A probe of bench/ (NAME.cpp, ARGS...): the project's build of it, else a copy compiled here.
+probe() {
+  local name=$1; shift
+  if [ -x "$here/../build/bench/$name" ]; then
+    "$here/../build/bench/$name" "$@"
+  elif [ -x "$work/$name" ] || ${CXX:-c++} -O2 -pthread "$here/$name.cpp" -o "$work/$name" 2> /dev/null; then
+    "$work/$name" "$@"
+  else
+    echo "$name: not measured (no C++ compiler for bench/$name.cpp)"
+  fi
+}
 # The host's placement of the two CPUs (bench/core_latency.cpp): what a cache line between them costs, before and
 # after the rounds (a VM's vCPUs may move).
-latency() {
-  if [ -x "$here/../build/bench/core_latency" ]; then
-    "$here/../build/bench/core_latency" 0 1
-  elif [ -x "$work/core_latency" ] || ${CXX:-c++} -O2 -pthread "$here/core_latency.cpp" -o "$work/core_latency" 2> /dev/null; then
-    "$work/core_latency" 0 1
-  else
-    echo "core-to-core latency: not measured (no C++ compiler for bench/core_latency.cpp)"
-  fi
-}
+latency() { probe core_latency 0 1; }
 # How often the host takes each CPU away, and for how long (bench/cpu_gaps.cpp): two threads in lock step wait for
 # each other's gaps.
-gaps() {
-  if [ -x "$here/../build/bench/cpu_gaps" ]; then
-    "$here/../build/bench/cpu_gaps" "$1" 1
-  elif [ -x "$work/cpu_gaps" ] || ${CXX:-c++} -O2 -pthread "$here/cpu_gaps.cpp" -o "$work/cpu_gaps" 2> /dev/null; then
-    "$work/cpu_gaps" "$1" 1
-  else
-    echo "CPU $1 gaps: not measured (no C++ compiler for bench/cpu_gaps.cpp)"
-  fi
-}
+gaps() { probe cpu_gaps "$1" 1; }
 latency_before=$(latency)
 gaps_before="$(gaps 0); $(gaps 1)"
 run() {  # label, then the command prefix

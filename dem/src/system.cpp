@@ -787,7 +787,8 @@ void System::rebuild_neighbours() {
   // Equal particle counts by the threads' speeds, not the force loop's pair chunks: the search costs about the
   // same per particle everywhere (27 cells), while the pair chunks give the upper thread 25 % more particles (the
   // floor's contacts and the denser bottom weigh in the lower chunk); by the chunks the upper thread searched
-  // 0.080 s and the lower 0.061 s of the bench's 3000 steps, by counts 0.073 and 0.068 s. The particles are
+  // 0.080 s and the lower 0.061 s of the bench's 3000 steps, by counts 0.073 and 0.068 s (temporary per-thread
+  // timers: bench/README.md, "The waits"). The particles are
   // only read here, and the lists are concatenated in range order whatever the split (the serial list).
   const auto [i0, i1] = this_thread_range(n, force_scratch.thread_share);
   part_begin[tid] = i0;
