@@ -90,9 +90,28 @@ void Simulation::one_step_(bool another_follows) {
   if (sample) series.sample(s);
 }
 
+void Simulation::steps_(std::int64_t steps, bool last_followed) {
+  const std::int64_t sample_every = series.every_n_steps, record_every = record_every_n_steps;
+  for (std::int64_t n = 0; n < steps;) {
+    // With threads, the steps up to the next one that is sampled, recorded or not followed at once run in one
+    // parallel region (threaded_steps: the same bits as one_step_ each).
+    std::int64_t plain = (last_followed ? steps : steps - 1) - n;  // steps followed at once
+    const std::int64_t next = system.step + 1;                      // the first of them
+    for (const std::int64_t every : {sample_every, record_every})
+      if (every > 0) plain = std::min(plain, (every - next % every) % every);  // steps before the next such one
+    if (threads > 1 && plain >= 2) {
+      stepper_->threaded_steps(system, plain);
+      n += plain;
+      continue;
+    }
+    one_step_(n + 1 < steps || last_followed);
+    ++n;
+  }
+}
+
 void Simulation::run(std::int64_t steps) {
   prepare_();
-  for (std::int64_t n = 0; n < steps; ++n) one_step_(n + 1 < steps);
+  steps_(steps, false);
 }
 
 std::int64_t Simulation::run_until(const std::function<bool(const System&)>& done, std::int64_t max_steps,
@@ -101,8 +120,10 @@ std::int64_t Simulation::run_until(const std::function<bool(const System&)>& don
   if (check_every < 1) check_every = 1;
   std::int64_t n = 0;
   while (n < max_steps) {
-    one_step_(n + 1 < max_steps && (n + 1) % check_every != 0);
-    ++n;
+    // up to the next check (the step before it is not followed at once: the check looks at the state)
+    const std::int64_t chunk = std::min(check_every - n % check_every, max_steps - n);
+    steps_(chunk, false);
+    n += chunk;
     if (n % check_every == 0 && done(system)) break;
   }
   return n;

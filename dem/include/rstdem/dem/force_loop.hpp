@@ -869,6 +869,120 @@ inline void mark_mixed(System& s, int T) {
 
 }  // namespace detail
 
+namespace detail {
+
+// Before a threaded evaluation: the chunks, the mixed particles and their slots when the list, the thread count or
+// the wall list changed (serial steps since included), and the buffers' sizes.
+inline void prepare_threaded(System& s, int T) {
+  const PairList& L = s.pairs;
+  const WallList& WL = s.wall_contacts;
+  const std::size_t n = s.particles.size();
+  ForceScratch& fs = s.force_scratch;
+  fs.own_force_N.resize(n);
+  fs.own_torque_Nm.resize(n);
+  // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.
+  if (fs.generation != L.generation || fs.mixed_threads != T || fs.pair_chunk.size() != static_cast<std::size_t>(T) + 1 ||
+      fs.pair_chunk.back() != n || fs.wall_chunk.size() != static_cast<std::size_t>(T) + 1 ||
+      fs.wall_chunk.back() != WL.size()) {
+    make_pair_chunks(s, T);
+    make_wall_chunks(s, T);
+    fs.generation = L.generation;
+    mark_mixed(s, T);
+    // Only a mixed particle's incoming slots are written (pass 3) and read (gather): zero those, not all.
+    fs.pair_force_N.resize(L.size());
+    fs.pair_torque_Nm.resize(L.size());
+    for (const std::int32_t p : fs.mixed_particles) {
+      for (std::int32_t q = L.in_first[static_cast<std::size_t>(p)]; q < L.in_first[static_cast<std::size_t>(p) + 1]; ++q) {
+        fs.pair_force_N[static_cast<std::size_t>(q)] = Vec3::Zero();
+        fs.pair_torque_Nm[static_cast<std::size_t>(q)] = Vec3::Zero();
+      }
+      // pass 3 adds a mixed owner's sums here; the gather zeroes them again once read
+      fs.own_force_N[static_cast<std::size_t>(p)] = Vec3::Zero();
+      fs.own_torque_Nm[static_cast<std::size_t>(p)] = Vec3::Zero();
+    }
+  }
+  fs.wall_force_N.resize(WL.size());
+  fs.wall_torque_Nm.resize(WL.size());
+  fs.wall_used.resize(WL.size());
+  if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
+}
+
+// Until count >= target (acquire): spinning, then yielding, so that more threads than cores still progress.
+inline void wait_for_count(std::int64_t& count, std::int64_t target) {
+  const std::atomic_ref<std::int64_t> c(count);
+  for (int spins = 0; c.load(std::memory_order_acquire) < target;) {
+    if (spins < 4096) {
+      ++spins;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    } else {
+      std::this_thread::yield();
+    }
+  }
+}
+
+// Thread tid's part of one threaded evaluation, inside a parallel region of nt threads: its chunk's pairs, its
+// unmixed particles' walls and kick, then (once every thread's pair passes are done: `pair_passes_done` reaches
+// `all_arrived`, a count that only grows) its mixed particles. Returns its largest squared displacement since the
+// build when it drifted ahead (else 0).
+template <class Law, bool kRecord>
+double threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std::size_t nt, bool kick,
+                       bool drift_ahead, std::int64_t& pair_passes_done, std::int64_t all_arrived) {
+  using Clock = std::chrono::steady_clock;
+  ForceScratch& fs = s.force_scratch;
+  const int T = s.threads;
+  // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
+  const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
+  std::int64_t* busy_ns = &fs.thread_busy_ns[ForceScratch::kBusyStride * tid];
+  auto phase_start = Clock::now();
+  const auto lap = [&](std::size_t phase) {
+    const auto now = Clock::now();
+    busy_ns[phase] += std::chrono::duration_cast<std::chrono::nanoseconds>(now - phase_start).count();
+    phase_start = now;
+  };
+  double max_d2 = 0.0;
+  pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
+  // Arrive (the split barrier below): this thread's slots and own sums are written.
+  std::atomic_ref<std::int64_t>(pair_passes_done).fetch_add(1, std::memory_order_release);
+  lap(ForceScratch::kBusyPairs);
+  // An unmixed particle's pairs are all this chunk's: its walls (after its pairs, the serial order) and its
+  // kick need no other thread, so they fill the time until the other chunks' slots are written.
+  wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi], 0);
+  lap(ForceScratch::kBusyWalls);
+  if (kick) max_d2 = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
+  lap(ForceScratch::kBusyKick);
+  // Wait: the mixed particles need every thread's pair passes, not their walls and kicks, which touch only
+  // unmixed particles. So a thread waits for the others' arrivals after its own walls and kick: a partner
+  // that is late by less than those (about 50 us a step in the bench) costs nothing here, and there is no
+  // futex call (libgomp's barrier makes one every time: 2.2-2.4 us a step here, bench/README.md, "The
+  // waits").
+  wait_for_count(pair_passes_done, all_arrived);
+  lap(ForceScratch::kBusyBarrier);
+  // The mixed particles, by the shares: the pair sums, then the walls and the kick.
+  const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
+  gather_pairs(s, m0, m1);
+  mixed_walls<Law, kRecord>(s, t, m0, m1);
+  if (kick)
+    max_d2 = std::max(max_d2, s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1, drift_ahead));
+  lap(ForceScratch::kBusyMixed);
+  return max_d2;
+}
+
+// After a threaded evaluation: the walls' reactions in contact order, as the serial loop sums them.
+inline void sum_wall_reactions(System& s) {
+  const WallList& WL = s.wall_contacts;
+  const ForceScratch& fs = s.force_scratch;
+  for (std::size_t c = 0; c < WL.size(); ++c) {
+    if (!fs.wall_used[c]) continue;
+    Wall& wall = s.walls[static_cast<std::size_t>(WL.wall[c])];
+    wall.force_N -= fs.wall_force_N[c];
+    wall.torque_Nm += fs.wall_torque_Nm[c];
+  }
+}
+
+}  // namespace detail
+
 /// Forces and torques of the current state into the particles and walls; then, by `after`, the step's second half
 /// kick and perhaps the next step's kick_drift (System::kick), which the threaded loop does on each thread's chunk
 /// as soon as its forces are final.
@@ -905,34 +1019,7 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
     detail::wall_range<Law, kRecord, false>(s, t, 0, WL.size());
     if (after != AfterForces::kNothing) s.kick(after == AfterForces::kKickDrift);
   } else {
-    ForceScratch& fs = s.force_scratch;
-    fs.own_force_N.resize(n);
-    fs.own_torque_Nm.resize(n);
-    // New list, new thread count or serial steps since: all slots "out of contact", mixed particles anew.
-    if (fs.generation != L.generation || fs.mixed_threads != T || fs.pair_chunk.size() != static_cast<std::size_t>(T) + 1 ||
-        fs.pair_chunk.back() != n || fs.wall_chunk.size() != static_cast<std::size_t>(T) + 1 ||
-        fs.wall_chunk.back() != WL.size()) {
-      detail::make_pair_chunks(s, T);
-      detail::make_wall_chunks(s, T);
-      fs.generation = L.generation;
-      detail::mark_mixed(s, T);
-      // Only a mixed particle's incoming slots are written (pass 3) and read (gather): zero those, not all.
-      fs.pair_force_N.resize(L.size());
-      fs.pair_torque_Nm.resize(L.size());
-      for (const std::int32_t p : fs.mixed_particles) {
-        for (std::int32_t q = L.in_first[static_cast<std::size_t>(p)]; q < L.in_first[static_cast<std::size_t>(p) + 1]; ++q) {
-          fs.pair_force_N[static_cast<std::size_t>(q)] = Vec3::Zero();
-          fs.pair_torque_Nm[static_cast<std::size_t>(q)] = Vec3::Zero();
-        }
-        // pass 3 adds a mixed owner's sums here; the gather zeroes them again once read
-        fs.own_force_N[static_cast<std::size_t>(p)] = Vec3::Zero();
-        fs.own_torque_Nm[static_cast<std::size_t>(p)] = Vec3::Zero();
-      }
-    }
-    fs.wall_force_N.resize(WL.size());
-    fs.wall_torque_Nm.resize(WL.size());
-    fs.wall_used.resize(WL.size());
-    if (fs.batches.size() < static_cast<std::size_t>(T)) fs.batches.resize(static_cast<std::size_t>(T));
+    detail::prepare_threaded(s, T);
     const bool kick = after != AfterForces::kNothing, drift_ahead = after == AfterForces::kKickDrift;
     double max_d2 = 0.0;
     alignas(64) std::int64_t pair_passes_done = 0;  // threads whose pair passes are done (std::atomic_ref)
@@ -940,63 +1027,74 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
-      // fewer threads than asked (nested region, OMP_THREAD_LIMIT): the last one takes the remaining chunks
-      const std::size_t hi = tid + 1 == nt ? static_cast<std::size_t>(T) : tid + 1;
-      std::int64_t* busy_ns = &fs.thread_busy_ns[ForceScratch::kBusyStride * tid];
-      auto phase_start = Clock::now();
-      const auto lap = [&](std::size_t phase) {
-        const auto now = Clock::now();
-        busy_ns[phase] += std::chrono::duration_cast<std::chrono::nanoseconds>(now - phase_start).count();
-        phase_start = now;
-      };
-      detail::pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
-      // Arrive (the split barrier below): this thread's slots and own sums are written.
-      std::atomic_ref<std::int64_t>(pair_passes_done).fetch_add(1, std::memory_order_release);
-      lap(ForceScratch::kBusyPairs);
-      // An unmixed particle's pairs are all this chunk's: its walls (after its pairs, the serial order) and its
-      // kick need no other thread, so they fill the time until the other chunks' slots are written.
-      detail::wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi], 0);
-      lap(ForceScratch::kBusyWalls);
-      if (kick) max_d2 = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
-      lap(ForceScratch::kBusyKick);
-      // Wait: the mixed particles need every thread's pair passes, not their walls and kicks, which touch only
-      // unmixed particles. So a thread waits for the others' arrivals after its own walls and kick: a partner
-      // that is late by less than those (about 50 us a step in the bench) costs nothing here, and there is no
-      // futex call (libgomp's barrier makes one every time: 2.2-2.4 us a step here, bench/README.md, "The
-      // waits"). Spinning, then yielding, so that more threads than cores still progress.
-      {
-        const std::atomic_ref<std::int64_t> done(pair_passes_done);
-        for (int spins = 0; done.load(std::memory_order_acquire) < static_cast<std::int64_t>(nt);) {
-          if (spins < 4096) {
-            ++spins;
-#if defined(__x86_64__) || defined(__i386__)
-            __builtin_ia32_pause();
-#endif
-          } else {
-            std::this_thread::yield();
-          }
-        }
-      }
-      lap(ForceScratch::kBusyBarrier);
-      // The mixed particles, by the shares: the pair sums, then the walls and the kick.
-      const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
-      detail::gather_pairs(s, m0, m1);
-      detail::mixed_walls<Law, kRecord>(s, t, m0, m1);
-      if (kick)
-        max_d2 = std::max(max_d2, s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1, drift_ahead));
-      lap(ForceScratch::kBusyMixed);
+      max_d2 = detail::threaded_forces<Law, kRecord>(s, t, tid, nt, kick, drift_ahead, pair_passes_done,
+                                                     static_cast<std::int64_t>(nt));
     }
     if (drift_ahead) s.drifted_ahead(max_d2);
-    // The walls' reactions in contact order, as the serial loop sums them.
-    for (std::size_t c = 0; c < WL.size(); ++c) {
-      if (!fs.wall_used[c]) continue;
-      Wall& wall = s.walls[static_cast<std::size_t>(WL.wall[c])];
-      wall.force_N -= fs.wall_force_N[c];
-      wall.torque_Nm += fs.wall_torque_Nm[c];
-    }
+    detail::sum_wall_reactions(s);
   }
   if constexpr (kRecord) s.record_valid = true;
   s.force_scratch.force_ns += ns_since(force_start);
+}
+
+/// `steps` steps of the threaded loop (s.threads > 1) in one parallel region for as long as the neighbour list
+/// lasts: each step as Simulation's (kick_drift, a rebuild when due, the forces, the half kick, finish_step), with
+/// the next step's kick and drift fused in (AfterForces::kKickDrift) and nothing recorded, so the caller must
+/// step again after the last one and look at nothing in between. The same bits as those steps one by one.
+/// Between two steps the threads meet once (thread 0 then moves the walls and decides whether the team goes on)
+/// instead of leaving the region and forking again: libgomp's join and fork cost 7-12 us a step on the 2-vCPU VM
+/// (bench/README.md, "One region for many steps"). A rebuild ends the region (it has regions of its own).
+template <class Law>
+void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
+  using Clock = std::chrono::steady_clock;
+  const int T = s.threads;
+  std::int64_t done = 0;
+  bool walls_moved = false;  // the next step's kick_drift is done (the region ended for its rebuild)
+  while (done < steps) {
+    if (!walls_moved) s.kick_drift();
+    if (s.needs_rebuild()) s.rebuild_neighbours();
+    const auto team_start = Clock::now();
+    if (!s.pairs.incoming_valid()) s.pairs.build_incoming(T);
+    detail::prepare_threaded(s, T);
+    struct alignas(64) Count { std::int64_t v = 0; };
+    Count pair_passes_done, steps_ended, released;  // each on its own line; counts that only grow
+    struct alignas(64) Displacement { double d2 = 0.0; };
+    std::vector<Displacement> max_d2(static_cast<std::size_t>(T));
+    bool go_on = true;
+#pragma omp parallel num_threads(T)
+    {
+      const auto tid = static_cast<std::size_t>(omp_get_thread_num());
+      const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+      const auto others = static_cast<std::int64_t>(nt) - 1;
+      for (std::int64_t m = 1;; ++m) {
+        max_d2[tid].d2 = detail::threaded_forces<Law, false>(s, t, tid, nt, true, true, pair_passes_done.v,
+                                                             m * static_cast<std::int64_t>(nt));
+        if (tid != 0) {
+          // Arrive, then wait for thread 0's verdict (and its wall moves, which this thread's walls read).
+          std::atomic_ref<std::int64_t>(steps_ended.v).fetch_add(1, std::memory_order_release);
+          detail::wait_for_count(released.v, m);
+        } else {
+          detail::wait_for_count(steps_ended.v, m * others);
+          double d2 = 0.0;
+          for (std::size_t k = 0; k < nt; ++k) d2 = std::max(d2, max_d2[k].d2);
+          s.drifted_ahead(d2);
+          detail::sum_wall_reactions(s);
+          s.finish_step();
+          go_on = ++done < steps;
+          if (go_on) {
+            s.kick_drift();  // the walls (the particles drifted ahead)
+            walls_moved = true;
+            go_on = !s.needs_rebuild();
+          } else {
+            walls_moved = false;
+          }
+          std::atomic_ref<std::int64_t>(released.v).store(m, std::memory_order_release);
+        }
+        if (!go_on) break;
+      }
+    }
+    s.force_scratch.force_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - team_start).count();
+  }
 }
 
 }  // namespace rstdem::dem

@@ -73,6 +73,7 @@ private:
   struct Stepper {
     virtual ~Stepper() = default;
     virtual void forces(System& s, bool record, AfterForces after) const = 0;
+    virtual void threaded_steps(System& s, std::int64_t steps) const = 0;  ///< force_loop.hpp threaded_steps
     virtual double max_range(const System& s) const = 0;
     virtual std::string name() const = 0;
   };
@@ -84,6 +85,7 @@ private:
       if (record) compute_forces<Law, true>(s, tables, after);
       else compute_forces<Law, false>(s, tables, after);
     }
+    void threaded_steps(System& s, std::int64_t steps) const override { dem::threaded_steps<Law>(s, tables, steps); }
     double max_range(const System& s) const override {
       double r_max = 0.0, range = 0.0;
       for (double r : s.particles.radius_m) r_max = std::max(r_max, r);
@@ -94,6 +96,8 @@ private:
   };
   void prepare_();
   void one_step_(bool another_follows);  ///< another_follows: the caller steps again at once, looking at nothing
+  /// `steps` steps; the last one is followed by another at once only if last_followed (see one_step_)
+  void steps_(std::int64_t steps, bool last_followed);
   std::unique_ptr<Stepper> stepper_;
 };
 
