@@ -60,10 +60,11 @@ int cmd_bench(int argc, char** argv) {
     for (std::size_t t = 0; K * (t + 1) <= p.thread_busy_s.size(); ++t) {
       const double* b = &p.thread_busy_s[K * t];
       std::printf("time, phase %s, thread %zu: pair passes %.3f s, walls %.3f s, kick %.3f s, then the mixed particles %.3f s "
-                  "(busy %.1f %% of the forces; waited at the barrier %.3f s)\n",
+                  "(busy %.1f %% of the forces; waited at the barrier %.3f s, between the steps %.3f s)\n",
                   name, t, b[dem::ForceScratch::kBusyPairs], b[dem::ForceScratch::kBusyWalls], b[dem::ForceScratch::kBusyKick],
                   b[dem::ForceScratch::kBusyMixed],
-                  100.0 * (b[0] + b[1] + b[2] + b[3]) / std::max(p.force_time_s, 1e-12), b[dem::ForceScratch::kBusyBarrier]);
+                  100.0 * (b[0] + b[1] + b[2] + b[3]) / std::max(p.force_time_s, 1e-12), b[dem::ForceScratch::kBusyBarrier],
+                  b[dem::ForceScratch::kBusyStepEnd]);
     }
   };
   phase("settle", r.settle);

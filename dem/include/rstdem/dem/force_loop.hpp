@@ -1069,12 +1069,16 @@ void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
       for (std::int64_t m = 1;; ++m) {
         max_d2[tid].d2 = detail::threaded_forces<Law, false>(s, t, tid, nt, true, true, pair_passes_done.v,
                                                              m * static_cast<std::int64_t>(nt));
+        std::int64_t* busy_ns = &s.force_scratch.thread_busy_ns[ForceScratch::kBusyStride * tid];
+        const auto wait_start = Clock::now();
         if (tid != 0) {
           // Arrive, then wait for thread 0's verdict (and its wall moves, which this thread's walls read).
           std::atomic_ref<std::int64_t>(steps_ended.v).fetch_add(1, std::memory_order_release);
           detail::wait_for_count(released.v, m);
+          busy_ns[ForceScratch::kBusyStepEnd] += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - wait_start).count();
         } else {
           detail::wait_for_count(steps_ended.v, m * others);
+          busy_ns[ForceScratch::kBusyStepEnd] += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - wait_start).count();
           double d2 = 0.0;
           for (std::size_t k = 0; k < nt; ++k) d2 = std::max(d2, max_d2[k].d2);
           s.drifted_ahead(d2);

@@ -181,7 +181,9 @@ struct ForceScratch {
   /// unmixed particles; its wait at the split barrier for the other threads' pair passes (kBusyBarrier: not busy);
   /// after it, its share of the mixed particles (gather, wall contacts, kick). The rest of
   /// `force_ns` is the fork and join, the wait at the join and serial work.
-  enum BusyPhase : std::size_t { kBusyPairs, kBusyWalls, kBusyKick, kBusyMixed, kBusyBarrier, kBusyPhases };
+  /// kBusyStepEnd (threaded_steps, not busy either): its wait where the threads meet between two steps of one
+  /// parallel region (thread 0: for the others' arrival; the others: for thread 0's release after its serial part).
+  enum BusyPhase : std::size_t { kBusyPairs, kBusyWalls, kBusyKick, kBusyMixed, kBusyBarrier, kBusyStepEnd, kBusyPhases };
   /// Thread t's counters start at kBusyStride t: 128 bytes apart, so that no two threads write one cache line at
   /// every phase change (the vector is 16-byte aligned; that would have cost a line transfer per phase and thread).
   static constexpr std::size_t kBusyStride = 16;
