@@ -645,111 +645,105 @@ void System::rebuild_neighbours() {
     apply_permutation_(order);  // stable counting sort: deterministic
   }
 
-  // 3. Ghost images of particles near periodic boundaries, then cell binning of owned + ghost entries.
+  // 3. Entries: each particle, then its periodic images (ghosts), binned by cell. The order (by particle, each
+  // followed by its images) does not depend on the thread count, so each thread makes and bins the entries of its
+  // own particles (the candidate search's part, below): the lines it writes are those its search reads, and there
+  // is no serial merge. With the images appended after all particles (up to 2026-12-22) the binning did not scale
+  // at all: the last thread binned every image, into every part of the cell arrays (bench/README.md, "Rebuilds").
   const Periodicity& P = periodicity;
-  std::vector<Vec3>& epos = scratch_.epos;
-  std::vector<std::int32_t>& eowner = scratch_.eowner;
-  std::vector<std::uint8_t>& ecode = scratch_.ecode;
-  epos.resize(n);
-  eowner.resize(n);
-  ecode.resize(n);
   const bool any_periodic = P.sector || P.periodic[0] || P.periodic[1] || P.periodic[2];
-  // Threads: each copies its part of the particles and makes their images into its own list; the lists are
-  // appended in thread order, which is the serial order (images by particle). The grid's bounds are min / max
-  // (exact in any order). Together with the binning below this was a serial 0.25 ms of every rebuild of the bench.
   scratch_.ghost_parts.resize(static_cast<std::size_t>(T));
   for (Scratch::GhostPart& gp : scratch_.ghost_parts) {  // a thread the runtime did not start leaves its part empty
-    gp.pos.clear(), gp.owner.clear(), gp.code.clear();
+    gp.pos.clear(), gp.owner.clear(), gp.code.clear(), gp.cell.clear();
     gp.lo = Vec3::Constant(std::numeric_limits<double>::infinity()), gp.hi = -gp.lo;
   }
   Scratch::GhostPart* const ghost_part = scratch_.ghost_parts.data();
-  const auto ghosts_start = std::chrono::steady_clock::now();
-#pragma omp parallel num_threads(T) if (T > 1)
-  {
-    Scratch::GhostPart& out = ghost_part[omp_get_thread_num()];
-    const auto [i0, i1] = this_thread_range(n, {});
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-    for (std::size_t i = i0; i < i1; ++i) {
-      const Vec3& x = p.position_m[i];
-      epos[i] = x;
-      eowner[i] = static_cast<std::int32_t>(i);
-      ecode[i] = 0;
-      lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
-    }
-    if (any_periodic) {
-      const double a0 = P.sector_start_rad, a1 = P.sector_start_rad + P.sector_angle_rad;
-      const Vec3 n_lo(-std::sin(a0), std::cos(a0), 0.0), n_hi(std::sin(a1), -std::cos(a1), 0.0);
-      for (std::size_t i = i0; i < i1; ++i) {
-        const Vec3& x = p.position_m[i];
-        int opts[4][3], nopt[4];
-        for (int d = 0; d < 3; ++d) {
-          nopt[d] = 1; opts[d][0] = 0;
-          if (!P.periodic[d]) continue;
-          if (x[d] < P.lo[d] + reach) opts[d][nopt[d]++] = 1;
-          if (x[d] >= P.hi[d] - reach) opts[d][nopt[d]++] = -1;
-        }
-        nopt[3] = 1; opts[3][0] = 0;
-        if (P.sector) {
-          const Vec3 r = x - P.axis_point_m;
-          if (r.dot(n_lo) < reach) opts[3][nopt[3]++] = 1;
-          if (r.dot(n_hi) < reach) opts[3][nopt[3]++] = -1;
-        }
-        for (int a = 0; a < nopt[3]; ++a)
-          for (int bx = 0; bx < nopt[0]; ++bx)
-            for (int by = 0; by < nopt[1]; ++by)
-              for (int bz = 0; bz < nopt[2]; ++bz) {
-                const int code = image_code_[static_cast<std::size_t>(((opts[3][a] + 1) * 3 + opts[0][bx] + 1) * 9 +
-                                                                      (opts[1][by] + 1) * 3 + opts[2][bz] + 1)];
-                if (!code) continue;
-                const Vec3 image = images_[static_cast<std::size_t>(code)].apply(x);
-                out.pos.push_back(image);
-                out.owner.push_back(static_cast<std::int32_t>(i));
-                out.code.push_back(static_cast<std::uint8_t>(code));
-                lo = lo.cwiseMin(image), hi = hi.cwiseMax(image);
-              }
-      }
-    }
-    out.lo = lo, out.hi = hi;
-  }  // omp parallel
-  const auto ghosts_end = std::chrono::steady_clock::now();
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const Scratch::GhostPart& gp : scratch_.ghost_parts) {
-    epos.insert(epos.end(), gp.pos.begin(), gp.pos.end());
-    eowner.insert(eowner.end(), gp.owner.begin(), gp.owner.end());
-    ecode.insert(ecode.end(), gp.code.begin(), gp.code.end());
-    if (gp.lo.x() <= gp.hi.x()) lo = lo.cwiseMin(gp.lo), hi = hi.cwiseMax(gp.hi);  // a thread without particles: none
-  }
-  if (epos.empty()) lo.setZero(), hi.setZero();
-  const Grid g = make_grid(lo, hi, reach, epos.size());
-  const int ncell = g.n[0] * g.n[1] * g.n[2];
   std::vector<std::int32_t>& cell_start = scratch_.cell_start;
-  std::vector<std::int32_t>& ecell = scratch_.ecell;
-  const std::size_t ne = epos.size(), nc = static_cast<std::size_t>(ncell);
-  cell_start.resize(nc + 1);
-  ecell.resize(ne);
+  std::vector<std::int32_t>& particle_cell = scratch_.particle_cell;
+  particle_cell.resize(n);
   std::vector<Vec3>& binned_pos = scratch_.binned_pos;
   std::vector<std::int32_t>& binned_owner = scratch_.binned_owner;
   std::vector<std::int64_t>& binned_id = scratch_.binned_id;
   std::vector<double>& binned_radius = scratch_.binned_radius;
   std::vector<std::uint8_t>& binned_code = scratch_.binned_code;
-  binned_pos.resize(ne);
-  binned_owner.resize(ne);
-  binned_id.resize(ne);
-  binned_radius.resize(ne);
-  binned_code.resize(ne);
-  // Stable counting sort of the entries by cell (ascending e within a cell), as PairList::build_incoming: each
-  // thread counts its entry range per cell, the prefix over (cell, thread) gives each range's first place in a cell.
   std::vector<std::int32_t>& cell_fill = scratch_.cell_fill;
-  cell_fill.assign(static_cast<std::size_t>(T) * nc, 0);
+  Grid g;
   const auto binning_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
-    const auto [e0, e1] = this_thread_range(ne, {});
+    Scratch::GhostPart& out = ghost_part[tid];
+    const auto [i0, i1] = this_thread_range(n, force_scratch.thread_share);
+    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    const double a0 = P.sector_start_rad, a1 = P.sector_start_rad + P.sector_angle_rad;
+    const Vec3 n_lo(-std::sin(a0), std::cos(a0), 0.0), n_hi(std::sin(a1), -std::cos(a1), 0.0);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const Vec3& x = p.position_m[i];
+      out.pos.push_back(x);
+      out.owner.push_back(static_cast<std::int32_t>(i));
+      out.code.push_back(0);
+      lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+      if (!any_periodic) continue;
+      int opts[4][3], nopt[4];
+      for (int d = 0; d < 3; ++d) {
+        nopt[d] = 1; opts[d][0] = 0;
+        if (!P.periodic[d]) continue;
+        if (x[d] < P.lo[d] + reach) opts[d][nopt[d]++] = 1;
+        if (x[d] >= P.hi[d] - reach) opts[d][nopt[d]++] = -1;
+      }
+      nopt[3] = 1; opts[3][0] = 0;
+      if (P.sector) {
+        const Vec3 r = x - P.axis_point_m;
+        if (r.dot(n_lo) < reach) opts[3][nopt[3]++] = 1;
+        if (r.dot(n_hi) < reach) opts[3][nopt[3]++] = -1;
+      }
+      for (int a = 0; a < nopt[3]; ++a)
+        for (int bx = 0; bx < nopt[0]; ++bx)
+          for (int by = 0; by < nopt[1]; ++by)
+            for (int bz = 0; bz < nopt[2]; ++bz) {
+              const int code = image_code_[static_cast<std::size_t>(((opts[3][a] + 1) * 3 + opts[0][bx] + 1) * 9 +
+                                                                    (opts[1][by] + 1) * 3 + opts[2][bz] + 1)];
+              if (!code) continue;
+              const Vec3 image = images_[static_cast<std::size_t>(code)].apply(x);
+              out.pos.push_back(image);
+              out.owner.push_back(static_cast<std::int32_t>(i));
+              out.code.push_back(static_cast<std::uint8_t>(code));
+              lo = lo.cwiseMin(image), hi = hi.cwiseMax(image);
+            }
+    }
+    out.lo = lo, out.hi = hi;
+#pragma omp barrier
+#pragma omp single
+    {
+      // The grid over all entries' bounds (min / max: exact in any order), then the cells' counts per thread.
+      Vec3 glo = Vec3::Constant(std::numeric_limits<double>::infinity()), ghi = -glo;
+      std::size_t ne = 0;
+      for (std::size_t t = 0; t < nt; ++t) {
+        const Scratch::GhostPart& gp = ghost_part[t];
+        ne += gp.pos.size();
+        if (!gp.pos.empty()) glo = glo.cwiseMin(gp.lo), ghi = ghi.cwiseMax(gp.hi);
+      }
+      if (ne == 0) glo.setZero(), ghi.setZero();
+      g = make_grid(glo, ghi, reach, ne);
+      const auto nc = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
+      cell_start.resize(nc + 1);
+      cell_fill.assign(nt * nc, 0);
+      binned_pos.resize(ne);
+      binned_owner.resize(ne);
+      binned_id.resize(ne);
+      binned_radius.resize(ne);
+      binned_code.resize(ne);
+    }  // implicit barrier
+    // Stable counting sort of the entries by cell (by part, then within it, which is the entries' order), as
+    // PairList::build_incoming: each thread counts its part per cell, the prefix over (cell, thread) gives each
+    // part's first place in a cell.
+    const auto nc = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
     std::int32_t* __restrict fill = cell_fill.data() + tid * nc;
-    for (std::size_t e = e0; e < e1; ++e) {
-      ecell[e] = g.cell(epos[e]);
-      ++fill[static_cast<std::size_t>(ecell[e])];
+    const std::size_t ne_part = out.pos.size();
+    out.cell.resize(ne_part);
+    for (std::size_t e = 0; e < ne_part; ++e) {
+      out.cell[e] = g.cell(out.pos[e]);
+      ++fill[static_cast<std::size_t>(out.cell[e])];
     }
 #pragma omp barrier
 #pragma omp single
@@ -757,19 +751,20 @@ void System::rebuild_neighbours() {
     // Each entry goes to its place in cell order with what the candidate test reads of it, so that the test's
     // inner loop over a cell reads consecutive memory (through an index array, the owner and the particle
     // arrays it was 6 ns a candidate).
-    for (std::size_t e = e0; e < e1; ++e) {
-      const auto b = static_cast<std::size_t>(fill[static_cast<std::size_t>(ecell[e])]++);
-      const auto j = static_cast<std::size_t>(eowner[e]);
-      binned_pos[b] = epos[e];
+    for (std::size_t e = 0; e < ne_part; ++e) {
+      const auto b = static_cast<std::size_t>(fill[static_cast<std::size_t>(out.cell[e])]++);
+      const auto j = static_cast<std::size_t>(out.owner[e]);
+      binned_pos[b] = out.pos[e];
       binned_owner[b] = static_cast<std::int32_t>(j);
       binned_id[b] = p.id[j];
       binned_radius[b] = p.radius_m[j];
-      binned_code[b] = ecode[e];
+      binned_code[b] = out.code[e];
+      if (out.code[e] == 0) particle_cell[j] = out.cell[e];
     }
   }  // omp parallel
   if (T > 1)
-    rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
-        (ghosts_end - ghosts_start) + (std::chrono::steady_clock::now() - binning_start)).count();
+    rebuild_parallel_ns +=
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - binning_start).count();
 
   // 4. Half list: pair (i, j) kept from the particle with the smaller id; full 27-cell stencil.
   PairList& np = scratch_.pairs;  // double buffer: no allocation once the capacity is reached
@@ -806,7 +801,7 @@ void System::rebuild_neighbours() {
     const Vec3 xi = p.position_m[i];
     const double ri = p.radius_m[i];
     const std::int64_t idi = p.id[i];
-    const int c = ecell[i];
+    const int c = particle_cell[i];
     const int cx = c % g.n[0], cy = (c / g.n[0]) % g.n[1], cz = c / (g.n[0] * g.n[1]);
     for (int dz = -1; dz <= 1; ++dz) {
       const int z = cz + dz;

@@ -323,24 +323,23 @@ private:
     ContactHistory history;
   };
   struct Scratch {
-    std::vector<Vec3> epos;
-    std::vector<std::int32_t> eowner, cell_start, ecell;
-    std::vector<std::uint8_t> ecode;
+    std::vector<std::int32_t> cell_start;     ///< [c]: cell c's first binned entry (binned_*)
+    std::vector<std::int32_t> particle_cell;  ///< [i]: the cell of particle i (its own entry)
     std::vector<std::int64_t> rec_owner, wrec_owner;
     std::vector<HistoryRecord> recs, wrecs;
     PairList pairs;
     WallList walls;
-    struct GhostPart {  // one thread's periodic images (entries) and the bounds of its particles and images
+    struct GhostPart {  // one thread's entries (its particles, each followed by its periodic images), their bounds
       std::vector<Vec3> pos;
-      std::vector<std::int32_t> owner;
+      std::vector<std::int32_t> owner, cell;
       std::vector<std::uint8_t> code;
       Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
     };
     std::vector<GhostPart> ghost_parts;
     std::vector<std::int32_t> cell_fill;  ///< [t * cells + c]: thread t's next place in cell c (binning)
-    /// [s]: the entries (epos, eowner, ecode) in cell order (a stable counting sort: ascending entry within a
-    /// cell; cell c's are [cell_start[c], cell_start[c+1])), with their owner's id and radius, which the candidate
-    /// search reads consecutively
+    /// [s]: the entries (ghost_parts in thread order) in cell order (a stable counting sort: the entries' order
+    /// within a cell; cell c's are [cell_start[c], cell_start[c+1])), with their owner's id and radius, which the
+    /// candidate search reads consecutively
     std::vector<Vec3> binned_pos;
     std::vector<std::int32_t> binned_owner;
     std::vector<std::int64_t> binned_id;
