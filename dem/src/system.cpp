@@ -573,11 +573,16 @@ void System::rebuild_neighbours() {
   wrap_(turns);
   check_domain_();
 
-  // 1. Collect the live histories keyed by ids (the indices are about to change).
+  // 1. Collect the live histories keyed by ids, when the indices are about to change (a re-sort, step 2). Else the
+  // carry-over (step 5) reads them from the old list itself: the particles keep their indices and ids, so a pair
+  // keeps its owner (the smaller id) and is found among its owner's old entries by j. That saves this collection
+  // and the grouping in 9 of 10 rebuilds (the bench's rebuilds: bench/README.md, "Rebuilds").
+  const bool resort = n > 0 && settings.resort_every_rebuilds > 0 && rebuild_count % settings.resort_every_rebuilds == 0;
   std::vector<std::int64_t>& rec_owner = scratch_.rec_owner;  // id of i
   std::vector<HistoryRecord>& recs = scratch_.recs;
   const std::size_t old_n = pairs.first.empty() ? 0 : pairs.first.size() - 1;
   const int T = std::max(1, threads);
+  if (resort) {
   // In the list's order, by thread ranges of owners: count, then each thread writes at its offset (the serial
   // order). Sizes only grow: the records are overwritten, not cleared.
   std::vector<std::size_t> rec_offset(static_cast<std::size_t>(T) + 1, 0);
@@ -611,6 +616,7 @@ void System::rebuild_neighbours() {
   if (T > 1)
     rebuild_parallel_ns +=
         std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - collect_start).count();
+  }  // resort
   std::vector<std::int64_t>& wrec_owner = scratch_.wrec_owner;
   std::vector<HistoryRecord>& wrecs = scratch_.wrecs;
   wrec_owner.clear();
@@ -632,7 +638,7 @@ void System::rebuild_neighbours() {
       throw std::invalid_argument("periodic length in dim " + std::to_string(d) + " must exceed twice the neighbour cutoff");
 
   // 2. Spatial re-sort in cell order (better cache locality in the force loop).
-  if (n > 0 && settings.resort_every_rebuilds > 0 && rebuild_count % settings.resort_every_rebuilds == 0) {
+  if (resort) {
     const Grid g = make_grid(p.position_m, reach, n);
     const std::size_t ncell = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
     std::vector<std::int32_t> cell(n), order(n), start(ncell + 1, 0);
@@ -861,11 +867,35 @@ void System::rebuild_neighbours() {
   };
   std::vector<std::int32_t>& rstart = scratch_i_;
   std::vector<std::int32_t>& ridx = scratch_j_;
-  group(rec_owner, rstart, ridx);
+  if (resort) group(rec_owner, rstart, ridx);
   const auto carry_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
+  if (!resort) {
+    // From the old list (step 1): i's old entries are its only ones, and a particle added since has none.
+    const std::int32_t* __restrict old_first = pairs.first.data();
+    const std::int32_t* __restrict old_j = pairs.j.data();
+    const std::uint8_t* __restrict old_touching = pairs.touching.data();
+    const ContactHistory* __restrict old_history = pairs.history.data();
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::int32_t o0 = i < old_n ? old_first[i] : 0, o1 = i < old_n ? old_first[i + 1] : 0;
+      for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
+        const std::int32_t j = np.j[static_cast<std::size_t>(k)];
+        ContactHistory h{};
+        std::uint8_t touching = 0;
+        for (std::int32_t o = o0; o < o1; ++o) {
+          if (old_j[o] != j || !old_touching[o]) continue;
+          h = old_history[o];
+          if (turns[i]) rotate_history(h, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
+          touching = 1;
+          break;
+        }
+        np.history[static_cast<std::size_t>(k)] = h;
+        np.touching[static_cast<std::size_t>(k)] = touching;
+      }
+    }
+  } else
   for (std::size_t i = i0; i < i1; ++i)
     for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
       const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
