@@ -124,6 +124,20 @@ TEST(EngineState, HistorySurvivesRebuildAndResort) {
   // The run goes on from the rebuilt lists.
   sim->run(100);
   EXPECT_EQ(s.particles.size(), 150u);
+  // A rebuild without a re-sort carries the histories from the old list itself (by index): the same records.
+  const auto before_plain = live_histories(s);
+  ASSERT_GT(before_plain.size(), 50u);
+  s.settings.resort_every_rebuilds = 0;
+  const std::vector<std::int64_t> ids = s.particles.id;
+  s.rebuild_neighbours();
+  EXPECT_EQ(s.particles.id, ids) << "no re-sort";
+  const auto after_plain = live_histories(s);
+  EXPECT_EQ(before_plain.size(), after_plain.size());
+  for (const auto& [key, h] : before_plain) {
+    const auto it = after_plain.find(key);
+    ASSERT_NE(it, after_plain.end()) << key.first << "-" << key.second;
+    EXPECT_EQ(0, std::memcmp(&h, &it->second, sizeof(ContactHistory)));
+  }
 }
 
 TEST(EngineState, ParticleLeavingTheDomainIsAnError) {
