@@ -454,66 +454,107 @@ void System::finish_step() {
 // referenced to particle i can be rotated with it.
 void System::wrap_(std::vector<std::int8_t>& sector_turns) {
   Particles& p = particles;
-  const Periodicity& P = periodicity;
-  sector_turns.assign(p.size(), 0);
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    Vec3& x = p.position_m[i];
-    for (int d = 0; d < 3; ++d) {
-      if (!P.periodic[d]) continue;
-      const double L = P.hi[d] - P.lo[d];
-      if (x[d] < P.lo[d]) x[d] += L;
-      else if (x[d] >= P.hi[d]) x[d] -= L;
-      if (!(x[d] >= P.lo[d] && x[d] < P.hi[d])) {
-        std::ostringstream os;
-        os << "particle id " << p.id[i] << " moved more than one periodic length (" << x[d] << " m in dim " << d << ")";
-        throw std::runtime_error(os.str());
-      }
-    }
-    if (P.sector) {
-      for (int guard = 0; guard < 4; ++guard) {
-        const Vec3 r = x - P.axis_point_m;
-        double rel = std::atan2(r.y(), r.x()) - P.sector_start_rad;
-        rel -= 2.0 * std::numbers::pi * std::floor(rel / (2.0 * std::numbers::pi));  // [0, 2 pi)
-        if (rel < P.sector_angle_rad) break;
-        const int turn = (rel - P.sector_angle_rad < 2.0 * std::numbers::pi - rel) ? -1 : 1;
-        const Mat3 R = rotation_about_z(turn * P.sector_angle_rad);
-        x = R * r + P.axis_point_m;
-        p.velocity_m_s[i] = R * p.velocity_m_s[i];
-        p.angular_velocity_rad_s[i] = R * p.angular_velocity_rad_s[i];
-        sector_turns[i] = static_cast<std::int8_t>(sector_turns[i] + turn);
-      }
-    }
+  const std::size_t n = p.size();
+  sector_turns.assign(n, 0);
+  // Per particle, so by threads (each its particles, whose lines it wrote last), keeping the serial loops'
+  // errors: the first particle that cannot be wrapped, else the first outside the domain (wrap, then check).
+  const int T = n >= kParallelIntegrationMin ? std::max(1, threads) : 1;
+  struct Failure {
+    std::size_t wrap_at = std::numeric_limits<std::size_t>::max(), domain_at = std::numeric_limits<std::size_t>::max();
+    std::string wrap_error, domain_error;
+  };
+  std::vector<Failure> failure(static_cast<std::size_t>(T));
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    Failure& mine = failure[static_cast<std::size_t>(omp_get_thread_num())];
+    const auto [i0, i1] = this_thread_particles(force_scratch, n);
+    for (std::size_t i = i0; i < i1 && mine.wrap_at == std::numeric_limits<std::size_t>::max(); ++i)
+      if (!wrap_one_(i, sector_turns, mine.wrap_error)) mine.wrap_at = i;
+    for (std::size_t i = i0; i < i1 && mine.domain_at == std::numeric_limits<std::size_t>::max(); ++i)
+      if (!in_domain_(i, mine.domain_error)) mine.domain_at = i;
+  }  // omp parallel
+  const Failure* first_wrap = nullptr;
+  const Failure* first_domain = nullptr;
+  for (const Failure& f : failure) {
+    if (f.wrap_at != std::numeric_limits<std::size_t>::max() && (!first_wrap || f.wrap_at < first_wrap->wrap_at)) first_wrap = &f;
+    if (f.domain_at != std::numeric_limits<std::size_t>::max() && (!first_domain || f.domain_at < first_domain->domain_at))
+      first_domain = &f;
   }
+  if (first_wrap) throw std::runtime_error(first_wrap->wrap_error);
+  if (first_domain) throw std::runtime_error(first_domain->domain_error);
 }
 
-void System::check_domain_() const {
-  const Particles& p = particles;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const Vec3& x = p.position_m[i];
-    bool ok = x.allFinite() && p.velocity_m_s[i].allFinite();
-    for (int d = 0; d < 3 && ok; ++d)
-      if (!periodicity.periodic[d]) ok = x[d] >= settings.domain_lo[d] && x[d] <= settings.domain_hi[d];
-    if (!ok) {
+bool System::wrap_one_(std::size_t i, std::vector<std::int8_t>& sector_turns, std::string& error) {
+  Particles& p = particles;
+  const Periodicity& P = periodicity;
+  Vec3& x = p.position_m[i];
+  for (int d = 0; d < 3; ++d) {
+    if (!P.periodic[d]) continue;
+    const double L = P.hi[d] - P.lo[d];
+    if (x[d] < P.lo[d]) x[d] += L;
+    else if (x[d] >= P.hi[d]) x[d] -= L;
+    if (!(x[d] >= P.lo[d] && x[d] < P.hi[d])) {
       std::ostringstream os;
-      os << "particle id " << p.id[i] << " left the domain or became non-finite at step " << step << ": x = ("
-         << x.x() << ", " << x.y() << ", " << x.z() << ") m";
-      throw std::runtime_error(os.str());
+      os << "particle id " << p.id[i] << " moved more than one periodic length (" << x[d] << " m in dim " << d << ")";
+      error = os.str();
+      return false;
     }
   }
+  if (P.sector) {
+    for (int guard = 0; guard < 4; ++guard) {
+      const Vec3 r = x - P.axis_point_m;
+      double rel = std::atan2(r.y(), r.x()) - P.sector_start_rad;
+      rel -= 2.0 * std::numbers::pi * std::floor(rel / (2.0 * std::numbers::pi));  // [0, 2 pi)
+      if (rel < P.sector_angle_rad) break;
+      const int turn = (rel - P.sector_angle_rad < 2.0 * std::numbers::pi - rel) ? -1 : 1;
+      const Mat3 R = rotation_about_z(turn * P.sector_angle_rad);
+      x = R * r + P.axis_point_m;
+      p.velocity_m_s[i] = R * p.velocity_m_s[i];
+      p.angular_velocity_rad_s[i] = R * p.angular_velocity_rad_s[i];
+      sector_turns[i] = static_cast<std::int8_t>(sector_turns[i] + turn);
+    }
+  }
+  return true;
+}
+
+bool System::in_domain_(std::size_t i, std::string& error) const {
+  const Particles& p = particles;
+  const Vec3& x = p.position_m[i];
+  bool ok = x.allFinite() && p.velocity_m_s[i].allFinite();
+  for (int d = 0; d < 3 && ok; ++d)
+    if (!periodicity.periodic[d]) ok = x[d] >= settings.domain_lo[d] && x[d] <= settings.domain_hi[d];
+  if (ok) return true;
+  std::ostringstream os;
+  os << "particle id " << p.id[i] << " left the domain or became non-finite at step " << step << ": x = ("
+     << x.x() << ", " << x.y() << ", " << x.z() << ") m";
+  error = os.str();
+  return false;
 }
 
 void System::apply_permutation_(const std::vector<std::int32_t>& new_to_old) {
   Particles& p = particles;
-  auto permute = [&](auto& a) {
-    using V = std::decay_t<decltype(a)>;
-    V b(a.size());
-    for (std::size_t k = 0; k < new_to_old.size(); ++k) b[k] = a[static_cast<std::size_t>(new_to_old[k])];
-    a.swap(b);
-  };
-  permute(p.id); permute(p.position_m); permute(p.velocity_m_s); permute(p.angular_velocity_rad_s);
-  permute(p.force_N); permute(p.torque_Nm); permute(p.radius_m); permute(p.mass_kg); permute(p.inv_mass_1_kg);
-  permute(p.inv_inertia_1_kgm2); permute(p.material); permute(p.flags);
-  for (std::size_t k = 0; k < p.size(); ++k) id_to_index_[static_cast<std::size_t>(p.id[k])] = static_cast<std::int32_t>(k);
+  const std::size_t n = new_to_old.size();
+  // Gathers into new arrays, by threads over the new indices (each element alone: the same result in any split).
+  const int T = n >= kParallelIntegrationMin ? std::max(1, threads) : 1;
+  std::vector<std::int64_t> id(n);
+  std::vector<Vec3> x(n), v(n), w(n), f(n), t(n);
+  std::vector<double> r(n), m(n), inv_m(n), inv_i(n);
+  std::vector<std::int32_t> mat(n);
+  std::vector<std::uint8_t> flags(n);
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    const auto [k0, k1] = this_thread_range(n, force_scratch.thread_share);
+    auto gather = [&, k0 = k0, k1 = k1](auto& out, const auto& in) {
+      for (std::size_t k = k0; k < k1; ++k) out[k] = in[static_cast<std::size_t>(new_to_old[k])];
+    };
+    gather(id, p.id); gather(x, p.position_m); gather(v, p.velocity_m_s); gather(w, p.angular_velocity_rad_s);
+    gather(f, p.force_N); gather(t, p.torque_Nm); gather(r, p.radius_m); gather(m, p.mass_kg);
+    gather(inv_m, p.inv_mass_1_kg); gather(inv_i, p.inv_inertia_1_kgm2); gather(mat, p.material); gather(flags, p.flags);
+    for (std::size_t k = k0; k < k1; ++k) id_to_index_[static_cast<std::size_t>(id[k])] = static_cast<std::int32_t>(k);
+  }  // omp parallel
+  p.id.swap(id); p.position_m.swap(x); p.velocity_m_s.swap(v); p.angular_velocity_rad_s.swap(w);
+  p.force_N.swap(f); p.torque_Nm.swap(t); p.radius_m.swap(r); p.mass_kg.swap(m);
+  p.inv_mass_1_kg.swap(inv_m); p.inv_inertia_1_kgm2.swap(inv_i); p.material.swap(mat); p.flags.swap(flags);
 }
 
 namespace {
@@ -570,8 +611,7 @@ void System::rebuild_neighbours() {
   const std::size_t n = p.size();
 
   std::vector<std::int8_t> turns;
-  wrap_(turns);
-  check_domain_();
+  wrap_(turns);  // and the domain check
 
   // 1. Collect the live histories keyed by ids, when the indices are about to change (a re-sort, step 2). Else the
   // carry-over (step 5) reads them from the old list itself: the particles keep their indices and ids, so a pair
@@ -674,6 +714,7 @@ void System::rebuild_neighbours() {
   std::vector<std::uint8_t>& binned_code = scratch_.binned_code;
   std::vector<std::int32_t>& cell_fill = scratch_.cell_fill;
   Grid g;
+  position_at_build_m_.resize(n);
   const auto binning_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
@@ -718,6 +759,11 @@ void System::rebuild_neighbours() {
             }
     }
     out.lo = lo, out.hi = hi;
+    {
+      // The positions of this build (the skin criterion), by the integration's parts, which read them.
+      const auto [k0, k1] = this_thread_particles(force_scratch, n);
+      for (std::size_t k = k0; k < k1; ++k) position_at_build_m_[k] = p.position_m[k];
+    }
 #pragma omp barrier
 #pragma omp single
     {
@@ -855,6 +901,7 @@ void System::rebuild_neighbours() {
   // Every entry's touching flag and history are written by the carry-over below (in parallel): no serial fill.
   np.touching.resize(np.j.size());
   np.history.resize(np.j.size());
+  np.entry_work.resize(n);
 
   // 5. Carry the histories over: records grouped by the new index of their reference particle.
   auto group = [&](const std::vector<std::int64_t>& owner, std::vector<std::int32_t>& start, std::vector<std::int32_t>& idx) {
@@ -872,6 +919,7 @@ void System::rebuild_neighbours() {
 #pragma omp parallel num_threads(T) if (T > 1)
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
+  std::int32_t* __restrict entry_work = np.entry_work.data();
   if (!resort) {
     // From the old list (step 1): i's old entries are its only ones, and a particle added since has none.
     const std::int32_t* __restrict old_first = pairs.first.data();
@@ -880,6 +928,7 @@ void System::rebuild_neighbours() {
     const ContactHistory* __restrict old_history = pairs.history.data();
     for (std::size_t i = i0; i < i1; ++i) {
       const std::int32_t o0 = i < old_n ? old_first[i] : 0, o1 = i < old_n ? old_first[i + 1] : 0;
+      std::int32_t work = 0;
       for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
         const std::int32_t j = np.j[static_cast<std::size_t>(k)];
         ContactHistory h{};
@@ -893,24 +942,31 @@ void System::rebuild_neighbours() {
         }
         np.history[static_cast<std::size_t>(k)] = h;
         np.touching[static_cast<std::size_t>(k)] = touching;
+        work += 2 + 7 * touching;
       }
+      entry_work[i] = work;
     }
-  } else
-  for (std::size_t i = i0; i < i1; ++i)
-    for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
-      const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
-      ContactHistory h{};
-      std::uint8_t touching = 0;
-      for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
-        const HistoryRecord& rec = recs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
-        if (rec.partner != idj) continue;
-        h = rec.history;
-        touching = 1;
-        break;
+  } else {
+    for (std::size_t i = i0; i < i1; ++i) {
+      std::int32_t work = 0;
+      for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
+        const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
+        ContactHistory h{};
+        std::uint8_t touching = 0;
+        for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
+          const HistoryRecord& rec = recs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
+          if (rec.partner != idj) continue;
+          h = rec.history;
+          touching = 1;
+          break;
+        }
+        np.history[static_cast<std::size_t>(k)] = h;
+        np.touching[static_cast<std::size_t>(k)] = touching;
+        work += 2 + 7 * touching;
       }
-      np.history[static_cast<std::size_t>(k)] = h;
-      np.touching[static_cast<std::size_t>(k)] = touching;
+      entry_work[i] = work;
     }
+  }
   }  // omp parallel
   if (T > 1)
     rebuild_parallel_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -918,6 +974,7 @@ void System::rebuild_neighbours() {
   std::swap(pairs, np);
   const auto transpose_start = std::chrono::steady_clock::now();
   pairs.build_incoming(T);
+  pairs.work_generation = pairs.generation;  // entry_work is this list's
   if (T > 1)
     rebuild_parallel_ns +=
         std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - transpose_start).count();
@@ -963,7 +1020,6 @@ void System::rebuild_neighbours() {
   }
   std::swap(wall_contacts, nw);
 
-  position_at_build_m_.assign(p.position_m.begin(), p.position_m.end());
   wall_point_at_build_m_.resize(walls.size());
   wall_orientation_at_build_.resize(walls.size());
   for (std::size_t w = 0; w < walls.size(); ++w) {

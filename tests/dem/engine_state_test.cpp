@@ -153,5 +153,40 @@ TEST(EngineState, ParticleLeavingTheDomainIsAnError) {
   EXPECT_THROW(sim.run(1000), std::runtime_error);
 }
 
+// With threads (4096 particles and more: the wrap and the domain check run in parallel) the error is still the
+// serial loops' one: the first particle that cannot be wrapped, else the first one outside the domain.
+TEST(EngineState, DomainErrorsWithThreadsNameTheFirstParticle) {
+  const auto message = [](std::int64_t bad_low, std::int64_t bad_high, bool wrap_high) {
+    Simulation sim;
+    System& s = sim.system;
+    const Material m = soft_material();
+    s.materials = {inertia_of(m)};
+    s.settings.skin_m = 0.2e-3;
+    s.settings.gravity_m_s2 = Vec3::Zero();
+    s.settings.domain_lo = Vec3(0, 0, 0);
+    s.settings.domain_hi = Vec3(1, 1, 1);
+    s.set_box_periodicity({true, false, false}, Vec3(0, 0, 0), Vec3(1, 1, 1));
+    for (int k = 0; k < 5000; ++k)  // a sparse cubic lattice, 5 mm apart: no contacts
+      s.add_particle(Vec3(0.0025 + 0.005 * (k % 20), 0.0025 + 0.005 * ((k / 20) % 20), 0.0025 + 0.005 * (k / 400)), 1e-3, 0);
+    s.particles.position_m[static_cast<std::size_t>(bad_low)].z() = 1.5;  // above the domain
+    if (wrap_high) s.particles.position_m[static_cast<std::size_t>(bad_high)].x() = 2.5;  // beyond one periodic length
+    else s.particles.position_m[static_cast<std::size_t>(bad_high)].y() = -0.5;  // below the domain
+    sim.threads = 2;
+    sim.use_law(m, test::wall_like(m, 0.3, 0.3), ContactOptions{});
+    try {
+      sim.run(1);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // Both outside the domain, one in each thread's half: the lower index is named.
+  EXPECT_NE(message(1234, 4321, false).find("particle id 1234 left the domain"), std::string::npos) << message(1234, 4321, false);
+  EXPECT_NE(message(4321, 1234, false).find("particle id 1234 left the domain"), std::string::npos);
+  // A wrap error comes first, even at a higher index.
+  EXPECT_NE(message(1234, 4321, true).find("particle id 4321 moved more than one periodic length"), std::string::npos)
+      << message(1234, 4321, true);
+}
+
 }  // namespace
 }  // namespace rstdem::dem

@@ -790,10 +790,16 @@ inline void make_pair_chunks(System& s, int T) {
   // lanes). All of the shear cell's wall contacts sit in the floor's chunk. Its half kick costs about one unit.
   std::vector<std::int64_t> cum(n + 1, 0);  // work of the particles before i
   for (const std::int32_t i : s.wall_contacts.particle) cum[static_cast<std::size_t>(i) + 1] += 9;
-  for (std::size_t i = 0; i < n; ++i) {
-    std::int64_t w = cum[i + 1] + 1;
-    for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];
-    cum[i + 1] = cum[i] + w;
+  if (L.work_generation == L.generation && L.entry_work.size() == n) {
+    // counted by the rebuild's threads (PairList::entry_work): this serial pass over the list, through lines the
+    // other threads wrote, took 0.1 ms of each chunking in the bench
+    for (std::size_t i = 0; i < n; ++i) cum[i + 1] = cum[i] + cum[i + 1] + 1 + L.entry_work[i];
+  } else {
+    for (std::size_t i = 0; i < n; ++i) {
+      std::int64_t w = cum[i + 1] + 1;
+      for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];
+      cum[i + 1] = cum[i] + w;
+    }
   }
   // Shares by speed: the work done in the last chunks' time since they were made (the same steps for every
   // thread); without such a measurement the last shares, and equal shares for a new thread count.

@@ -134,6 +134,11 @@ struct PairList {
   /// neighbour test runs over the entries in one flat loop (force_loop.hpp, pass 1).
   std::vector<std::int32_t> owner;
   std::uint64_t generation = 0;
+  /// [i]: the threaded loop's work units of i's entries as the list was built (make_pair_chunks: 2 a tested entry,
+  /// 7 more a touching one), written by the rebuild's carry-over in parallel; valid when work_generation ==
+  /// generation (else make_pair_chunks counts them itself).
+  std::vector<std::int32_t> entry_work;
+  std::uint64_t work_generation = ~std::uint64_t{0};
   std::vector<std::int32_t> transpose_fill;  ///< scratch of build_incoming: [t * N + p], thread t's next slot for p
   std::size_t size() const { return j.size(); }
   /// The transpose and `owner`; with threads > 1 on contiguous owner ranges, each counting its entries per j and
@@ -303,8 +308,9 @@ public:
 private:
   void update_images_();
   void mesh_drift_(std::size_t wall);
-  void wrap_(std::vector<std::int8_t>& sector_turns);
-  void check_domain_() const;
+  void wrap_(std::vector<std::int8_t>& sector_turns);  ///< every particle; then the domain check (errors: throws)
+  bool wrap_one_(std::size_t i, std::vector<std::int8_t>& sector_turns, std::string& error);
+  bool in_domain_(std::size_t i, std::string& error) const;
   void resort_(const std::vector<std::int64_t>& cell_of);
   void apply_permutation_(const std::vector<std::int32_t>& new_to_old);
 
