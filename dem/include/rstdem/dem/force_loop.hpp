@@ -1056,6 +1056,7 @@ void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
   const int T = s.threads;
   std::int64_t done = 0;
   bool walls_moved = false;  // the next step's kick_drift is done (the region ended for its rebuild)
+  const bool any_servo = std::any_of(s.walls.begin(), s.walls.end(), [](const Wall& w) { return w.servo; });
   while (done < steps) {
     if (!walls_moved) s.kick_drift();
     if (s.needs_rebuild()) s.rebuild_neighbours();
@@ -1088,7 +1089,11 @@ void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
           double d2 = 0.0;
           for (std::size_t k = 0; k < nt; ++k) d2 = std::max(d2, max_d2[k].d2);
           s.drifted_ahead(d2);
-          detail::sum_wall_reactions(s);
+          // The walls' reactions of a step inside the region are read only by a servo (kick_drift): the caller's
+          // next step (one_step_) clears and sums them anew before anyone looks. So without a servo there is no
+          // serial loop over the wall contacts here while the other threads wait (bench/README.md, "One region
+          // for many steps").
+          if (any_servo) detail::sum_wall_reactions(s);
           s.finish_step();
           go_on = ++done < steps;
           if (go_on) {
