@@ -826,7 +826,7 @@ void System::rebuild_neighbours() {
   // Threads: contiguous particle ranges into per-thread lists, concatenated in range order (the serial list).
   std::vector<std::vector<std::int32_t>> part_j(static_cast<std::size_t>(T - 1));
   std::vector<std::vector<std::uint8_t>> part_image(static_cast<std::size_t>(T - 1));
-  std::vector<std::size_t> part_begin(static_cast<std::size_t>(T) + 1, n);
+  std::vector<std::size_t> part_size(static_cast<std::size_t>(T), 0), part_offset(static_cast<std::size_t>(T) + 1, 0);
   const auto candidates_start = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(T) if (T > 1)
   {
@@ -838,7 +838,6 @@ void System::rebuild_neighbours() {
   // timers: bench/README.md, "The waits"). The particles are
   // only read here, and the lists are concatenated in range order whatever the split (the serial list).
   const auto [i0, i1] = this_thread_range(n, force_scratch.thread_share);
-  part_begin[tid] = i0;
   std::vector<std::int32_t>& out_j = tid == 0 ? np.j : part_j[tid - 1];
   std::vector<std::uint8_t>& out_image = tid == 0 ? np.image : part_image[tid - 1];
   if (tid > 0) {
@@ -889,15 +888,24 @@ void System::rebuild_neighbours() {
   }
   out_j.resize(count);
   out_image.resize(count);
+  part_size[tid] = count;
+  // The parts into one list in range order, each thread its own part (serially, this copied the upper half of the
+  // list through lines another core wrote: bench/README.md, "Rebuilds").
+#pragma omp barrier
+#pragma omp single
+  {
+    for (std::size_t t = 0; t < nt; ++t) part_offset[t + 1] = part_offset[t] + part_size[t];
+    np.j.resize(part_offset[nt]);  // thread 0's part is already in place
+    np.image.resize(part_offset[nt]);
+  }  // implicit barrier
+  if (tid > 0) {
+    const auto base = static_cast<std::int32_t>(part_offset[tid]);
+    for (std::size_t i = i0; i < i1; ++i) np.first[i + 1] += base;
+    std::copy(part_j[tid - 1].begin(), part_j[tid - 1].end(), np.j.begin() + base);
+    std::copy(part_image[tid - 1].begin(), part_image[tid - 1].end(), np.image.begin() + base);
+  }
   }  // omp parallel
   const auto candidates_end = std::chrono::steady_clock::now();
-  for (std::size_t t = 1; t < static_cast<std::size_t>(T); ++t) {
-    if (part_begin[t] >= n || t - 1 >= part_j.size()) break;
-    const auto base = static_cast<std::int32_t>(np.j.size());
-    for (std::size_t i = part_begin[t]; i < part_begin[t + 1]; ++i) np.first[i + 1] += base;
-    np.j.insert(np.j.end(), part_j[t - 1].begin(), part_j[t - 1].end());
-    np.image.insert(np.image.end(), part_image[t - 1].begin(), part_image[t - 1].end());
-  }
   // Every entry's touching flag and history are written by the carry-over below (in parallel): no serial fill.
   np.touching.resize(np.j.size());
   np.history.resize(np.j.size());
@@ -990,13 +998,23 @@ void System::rebuild_neighbours() {
   std::vector<Vec3> mesh_lo(walls.size(), Vec3::Zero()), mesh_hi(walls.size(), Vec3::Zero());
   for (std::size_t w = 0; w < walls.size(); ++w)
     if (walls[w].shape == WallShape::Mesh) mesh_bounds(walls[w], mesh_lo[w], mesh_hi[w]);
-  for (std::size_t i = 0; i < n; ++i) {
+  // By threads over their particles into parts, joined in range order (the serial list), as the pair list.
+  std::vector<WallList>& wall_parts = scratch_.wall_parts;
+  wall_parts.resize(static_cast<std::size_t>(T));
+  std::vector<std::size_t> wall_offset(static_cast<std::size_t>(T) + 1, 0);
+#pragma omp parallel num_threads(T) if (T > 1 && n >= kParallelIntegrationMin)
+  {
+  const auto tid = static_cast<std::size_t>(omp_get_thread_num()), nt = static_cast<std::size_t>(omp_get_num_threads());
+  const auto [i0, i1] = this_thread_particles(force_scratch, n);
+  WallList& out = tid == 0 ? nw : wall_parts[tid];
+  if (tid > 0) out.particle.clear(), out.wall.clear(), out.touching.clear(), out.history.clear();
+  for (std::size_t i = i0; i < i1; ++i) {
     const double cut = p.radius_m[i] + max_interaction_range_m + settings.skin_m;
     for (std::size_t w = 0; w < walls.size(); ++w) {
       if (walls[w].shape == WallShape::Mesh) {
         const Vec3& x = p.position_m[i];
-        const Vec3 out = (mesh_lo[w] - x).cwiseMax(x - mesh_hi[w]).cwiseMax(0.0);  // distance vector to the box
-        if (out.squaredNorm() >= cut * cut) continue;
+        const Vec3 out_of_box = (mesh_lo[w] - x).cwiseMax(x - mesh_hi[w]).cwiseMax(0.0);  // distance vector to the box
+        if (out_of_box.squaredNorm() >= cut * cut) continue;
         double dist;
         Vec3 nrm;
         if (mesh_closest(walls[w], x, dist, nrm) && dist >= cut) continue;
@@ -1012,12 +1030,30 @@ void System::rebuild_neighbours() {
         touching = 1;
         break;
       }
-      nw.particle.push_back(static_cast<std::int32_t>(i));
-      nw.wall.push_back(static_cast<std::int32_t>(w));
-      nw.touching.push_back(touching);
-      nw.history.push_back(h);
+      out.particle.push_back(static_cast<std::int32_t>(i));
+      out.wall.push_back(static_cast<std::int32_t>(w));
+      out.touching.push_back(touching);
+      out.history.push_back(h);
     }
   }
+  wall_offset[tid + 1] = out.size();
+#pragma omp barrier
+#pragma omp single
+  {
+    for (std::size_t t = 0; t < nt; ++t) wall_offset[t + 1] += wall_offset[t];
+    nw.particle.resize(wall_offset[nt]);  // thread 0's part is already in place
+    nw.wall.resize(wall_offset[nt]);
+    nw.touching.resize(wall_offset[nt]);
+    nw.history.resize(wall_offset[nt]);
+  }  // implicit barrier
+  if (tid > 0) {
+    const auto base = static_cast<std::ptrdiff_t>(wall_offset[tid]);
+    std::copy(out.particle.begin(), out.particle.end(), nw.particle.begin() + base);
+    std::copy(out.wall.begin(), out.wall.end(), nw.wall.begin() + base);
+    std::copy(out.touching.begin(), out.touching.end(), nw.touching.begin() + base);
+    std::copy(out.history.begin(), out.history.end(), nw.history.begin() + base);
+  }
+  }  // omp parallel
   std::swap(wall_contacts, nw);
 
   wall_point_at_build_m_.resize(walls.size());

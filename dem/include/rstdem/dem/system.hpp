@@ -342,6 +342,7 @@ private:
       Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
     };
     std::vector<GhostPart> ghost_parts;
+    std::vector<WallList> wall_parts;  ///< [t > 0]: thread t's part of the particle-wall candidates
     std::vector<std::int32_t> cell_fill;  ///< [t * cells + c]: thread t's next place in cell c (binning)
     /// [s]: the entries (ghost_parts in thread order) in cell order (a stable counting sort: the entries' order
     /// within a cell; cell c's are [cell_start[c], cell_start[c+1])), with their owner's id and radius, which the
