@@ -691,11 +691,14 @@ void System::rebuild_neighbours() {
     apply_permutation_(order);  // stable counting sort: deterministic
   }
 
-  // 3. Entries: each particle, then its periodic images (ghosts), binned by cell. The order (by particle, each
-  // followed by its images) does not depend on the thread count, so each thread makes and bins the entries of its
-  // own particles (the candidate search's part, below): the lines it writes are those its search reads, and there
-  // is no serial merge. With the images appended after all particles (up to 2026-12-22) the binning did not scale
-  // at all: the last thread binned every image, into every part of the cell arrays (bench/README.md, "Rebuilds").
+  // 3. Entries: the particles in index order, then their periodic images (ghosts) by particle, binned by cell
+  // (a stable counting sort, so a cell holds its entries in that order, whatever the thread count). Each thread
+  // makes the images of its own particles (the candidate search's part, below) and counts and bins its particles
+  // and its images as two ranges of that order (its particles among the particles, its images among the images),
+  // so the lines it writes are mostly those its search reads, and there is no serial merge: ghosts, merge and
+  // binning took 10.8 ms of the bench's two-thread rebuilds with a serial merge and one entry range per thread (the
+  // last thread binned every image, into every part of the cell arrays), 8.0-8.6 ms so (bench/README.md, "One
+  // region for many steps, and the rebuild").
   const Periodicity& P = periodicity;
   const bool any_periodic = P.sector || P.periodic[0] || P.periodic[1] || P.periodic[2];
   scratch_.ghost_parts.resize(static_cast<std::size_t>(T));
@@ -726,9 +729,6 @@ void System::rebuild_neighbours() {
     const Vec3 n_lo(-std::sin(a0), std::cos(a0), 0.0), n_hi(std::sin(a1), -std::cos(a1), 0.0);
     for (std::size_t i = i0; i < i1; ++i) {
       const Vec3& x = p.position_m[i];
-      out.pos.push_back(x);
-      out.owner.push_back(static_cast<std::int32_t>(i));
-      out.code.push_back(0);
       lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
       if (!any_periodic) continue;
       int opts[4][3], nopt[4];
@@ -767,51 +767,62 @@ void System::rebuild_neighbours() {
 #pragma omp barrier
 #pragma omp single
     {
-      // The grid over all entries' bounds (min / max: exact in any order), then the cells' counts per thread.
+      // The grid over all entries' bounds (min / max: exact in any order), then the cells' counts per range.
       Vec3 glo = Vec3::Constant(std::numeric_limits<double>::infinity()), ghi = -glo;
-      std::size_t ne = 0;
+      std::size_t ne = n;
       for (std::size_t t = 0; t < nt; ++t) {
         const Scratch::GhostPart& gp = ghost_part[t];
         ne += gp.pos.size();
-        if (!gp.pos.empty()) glo = glo.cwiseMin(gp.lo), ghi = ghi.cwiseMax(gp.hi);
+        if (gp.lo.x() <= gp.hi.x()) glo = glo.cwiseMin(gp.lo), ghi = ghi.cwiseMax(gp.hi);  // a part without particles: none
       }
       if (ne == 0) glo.setZero(), ghi.setZero();
       g = make_grid(glo, ghi, reach, ne);
       const auto nc = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
       cell_start.resize(nc + 1);
-      cell_fill.assign(nt * nc, 0);
+      cell_fill.assign(2 * nt * nc, 0);  // ranges: the threads' particles, then the threads' images
       binned_pos.resize(ne);
       binned_owner.resize(ne);
       binned_id.resize(ne);
       binned_radius.resize(ne);
       binned_code.resize(ne);
     }  // implicit barrier
-    // Stable counting sort of the entries by cell (by part, then within it, which is the entries' order), as
-    // PairList::build_incoming: each thread counts its part per cell, the prefix over (cell, thread) gives each
-    // part's first place in a cell.
+    // As PairList::build_incoming: each range counts its entries per cell, the prefix over (cell, range) gives each
+    // range's first place in a cell.
     const auto nc = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
-    std::int32_t* __restrict fill = cell_fill.data() + tid * nc;
-    const std::size_t ne_part = out.pos.size();
-    out.cell.resize(ne_part);
-    for (std::size_t e = 0; e < ne_part; ++e) {
+    std::int32_t* __restrict fill_particles = cell_fill.data() + tid * nc;
+    std::int32_t* __restrict fill_images = cell_fill.data() + (nt + tid) * nc;
+    for (std::size_t i = i0; i < i1; ++i) {
+      particle_cell[i] = g.cell(p.position_m[i]);
+      ++fill_particles[static_cast<std::size_t>(particle_cell[i])];
+    }
+    const std::size_t n_images = out.pos.size();
+    out.cell.resize(n_images);
+    for (std::size_t e = 0; e < n_images; ++e) {
       out.cell[e] = g.cell(out.pos[e]);
-      ++fill[static_cast<std::size_t>(out.cell[e])];
+      ++fill_images[static_cast<std::size_t>(out.cell[e])];
     }
 #pragma omp barrier
 #pragma omp single
-    counts_to_places(cell_fill.data(), nc, nt, cell_start.data());  // and its implicit barrier
+    counts_to_places(cell_fill.data(), nc, 2 * nt, cell_start.data());  // and its implicit barrier
     // Each entry goes to its place in cell order with what the candidate test reads of it, so that the test's
     // inner loop over a cell reads consecutive memory (through an index array, the owner and the particle
     // arrays it was 6 ns a candidate).
-    for (std::size_t e = 0; e < ne_part; ++e) {
-      const auto b = static_cast<std::size_t>(fill[static_cast<std::size_t>(out.cell[e])]++);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const auto b = static_cast<std::size_t>(fill_particles[static_cast<std::size_t>(particle_cell[i])]++);
+      binned_pos[b] = p.position_m[i];
+      binned_owner[b] = static_cast<std::int32_t>(i);
+      binned_id[b] = p.id[i];
+      binned_radius[b] = p.radius_m[i];
+      binned_code[b] = 0;
+    }
+    for (std::size_t e = 0; e < n_images; ++e) {
+      const auto b = static_cast<std::size_t>(fill_images[static_cast<std::size_t>(out.cell[e])]++);
       const auto j = static_cast<std::size_t>(out.owner[e]);
       binned_pos[b] = out.pos[e];
       binned_owner[b] = static_cast<std::int32_t>(j);
       binned_id[b] = p.id[j];
       binned_radius[b] = p.radius_m[j];
       binned_code[b] = out.code[e];
-      if (out.code[e] == 0) particle_cell[j] = out.cell[e];
     }
   }  // omp parallel
   if (T > 1)

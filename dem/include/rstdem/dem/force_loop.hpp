@@ -1014,7 +1014,8 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
   };
   const auto force_start = Clock::now();
   const int T = s.threads;
-  // One thread: the direct loop (the buffered one costs 13 % more on one thread: bench/README.md, "Threads"),
+  // One thread: the direct loop (the buffered one costs 2 % more on one thread, 13 % when every particle went
+  // through the slots: bench/README.md, "One region for many steps" and "Threads"),
   // which gives the same bits as the buffered loop (tests/dem/engine_threads_test.cpp).
   if (!s.pairs.incoming_valid()) s.pairs.build_incoming(s.threads);  // PairList::owner (pass 1); the transpose (threads)
   if (T <= 1) {

@@ -335,7 +335,7 @@ private:
     std::vector<HistoryRecord> recs, wrecs;
     PairList pairs;
     WallList walls;
-    struct GhostPart {  // one thread's entries (its particles, each followed by its periodic images), their bounds
+    struct GhostPart {  // one thread's periodic images (entries) and the bounds of its particles and images
       std::vector<Vec3> pos;
       std::vector<std::int32_t> owner, cell;
       std::vector<std::uint8_t> code;
@@ -344,9 +344,9 @@ private:
     std::vector<GhostPart> ghost_parts;
     std::vector<WallList> wall_parts;  ///< [t > 0]: thread t's part of the particle-wall candidates
     std::vector<std::int32_t> cell_fill;  ///< [t * cells + c]: thread t's next place in cell c (binning)
-    /// [s]: the entries (ghost_parts in thread order) in cell order (a stable counting sort: the entries' order
-    /// within a cell; cell c's are [cell_start[c], cell_start[c+1])), with their owner's id and radius, which the
-    /// candidate search reads consecutively
+    /// [s]: the entries (the particles in index order, then the images of ghost_parts in thread order) in cell
+    /// order (a stable counting sort: that order within a cell; cell c's are [cell_start[c], cell_start[c+1])), with
+    /// their owner's id and radius, which the candidate search reads consecutively
     std::vector<Vec3> binned_pos;
     std::vector<std::int32_t> binned_owner;
     std::vector<std::int64_t> binned_id;
