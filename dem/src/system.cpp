@@ -939,52 +939,48 @@ void System::rebuild_neighbours() {
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
   std::int32_t* __restrict entry_work = np.entry_work.data();
+  // Every new entry's history and touching flag (found: the pair touched at the last step), and its owner's work
+  // units for make_pair_chunks (PairList::entry_work).
+  const auto carry = [&](auto&& find) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      std::int32_t work = 0;
+      for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
+        ContactHistory h{};
+        const std::uint8_t touching = find(i, np.j[static_cast<std::size_t>(k)], h) ? 1 : 0;
+        np.history[static_cast<std::size_t>(k)] = h;
+        np.touching[static_cast<std::size_t>(k)] = touching;
+        work += 2 + 7 * touching;
+      }
+      entry_work[i] = work;
+    }
+  };
   if (!resort) {
     // From the old list (step 1): i's old entries are its only ones, and a particle added since has none.
     const std::int32_t* __restrict old_first = pairs.first.data();
     const std::int32_t* __restrict old_j = pairs.j.data();
     const std::uint8_t* __restrict old_touching = pairs.touching.data();
     const ContactHistory* __restrict old_history = pairs.history.data();
-    for (std::size_t i = i0; i < i1; ++i) {
-      const std::int32_t o0 = i < old_n ? old_first[i] : 0, o1 = i < old_n ? old_first[i + 1] : 0;
-      std::int32_t work = 0;
-      for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
-        const std::int32_t j = np.j[static_cast<std::size_t>(k)];
-        ContactHistory h{};
-        std::uint8_t touching = 0;
-        for (std::int32_t o = o0; o < o1; ++o) {
-          if (old_j[o] != j || !old_touching[o]) continue;
-          h = old_history[o];
-          if (turns[i]) rotate_history(h, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
-          touching = 1;
-          break;
-        }
-        np.history[static_cast<std::size_t>(k)] = h;
-        np.touching[static_cast<std::size_t>(k)] = touching;
-        work += 2 + 7 * touching;
+    carry([&](std::size_t i, std::int32_t j, ContactHistory& h) {
+      if (i >= old_n) return false;
+      for (std::int32_t o = old_first[i]; o < old_first[i + 1]; ++o) {
+        if (old_j[o] != j || !old_touching[o]) continue;
+        h = old_history[o];
+        if (turns[i]) rotate_history(h, rotation_about_z(turns[i] * periodicity.sector_angle_rad));
+        return true;
       }
-      entry_work[i] = work;
-    }
+      return false;
+    });
   } else {
-    for (std::size_t i = i0; i < i1; ++i) {
-      std::int32_t work = 0;
-      for (std::int32_t k = np.first[i]; k < np.first[i + 1]; ++k) {
-        const std::int64_t idj = p.id[static_cast<std::size_t>(np.j[static_cast<std::size_t>(k)])];
-        ContactHistory h{};
-        std::uint8_t touching = 0;
-        for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
-          const HistoryRecord& rec = recs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
-          if (rec.partner != idj) continue;
-          h = rec.history;
-          touching = 1;
-          break;
-        }
-        np.history[static_cast<std::size_t>(k)] = h;
-        np.touching[static_cast<std::size_t>(k)] = touching;
-        work += 2 + 7 * touching;
+    carry([&](std::size_t i, std::int32_t j, ContactHistory& h) {
+      const std::int64_t idj = p.id[static_cast<std::size_t>(j)];
+      for (std::int32_t r = rstart[i]; r < rstart[i + 1]; ++r) {
+        const HistoryRecord& rec = recs[static_cast<std::size_t>(ridx[static_cast<std::size_t>(r)])];
+        if (rec.partner != idj) continue;
+        h = rec.history;
+        return true;
       }
-      entry_work[i] = work;
-    }
+      return false;
+    });
   }
   }  // omp parallel
   if (T > 1)

@@ -98,6 +98,17 @@ std::map<std::pair<std::int64_t, std::int64_t>, ContactHistory> live_histories(c
   return out;
 }
 
+// Every live history of `before` is in `after`, byte for byte, and no other.
+template <class Histories>
+void expect_same_histories(const Histories& before, const Histories& after) {
+  EXPECT_EQ(before.size(), after.size());
+  for (const auto& [key, h] : before) {
+    const auto it = after.find(key);
+    ASSERT_NE(it, after.end()) << key.first << "-" << key.second;
+    EXPECT_EQ(0, std::memcmp(&h, &it->second, sizeof(ContactHistory)));
+  }
+}
+
 TEST(EngineState, HistorySurvivesRebuildAndResort) {
   auto sim = make_bed(9);
   sim->run(5000);
@@ -111,12 +122,7 @@ TEST(EngineState, HistorySurvivesRebuildAndResort) {
   s.settings.resort_every_rebuilds = 1;  // force a re-sort now
   s.rebuild_neighbours();
   const auto after = live_histories(s);
-  EXPECT_EQ(before.size(), after.size());
-  for (const auto& [key, h] : before) {
-    const auto it = after.find(key);
-    ASSERT_NE(it, after.end()) << key.first << "-" << key.second;
-    EXPECT_EQ(0, std::memcmp(&h, &it->second, sizeof(ContactHistory)));
-  }
+  expect_same_histories(before, after);
   // The particle order did change across the 5000 steps' re-sorts (ids != indices), so matching is by id.
   std::size_t moved = 0;
   for (std::size_t i = 0; i < s.particles.size(); ++i) moved += s.particles.id[i] != static_cast<std::int64_t>(i);
@@ -132,12 +138,7 @@ TEST(EngineState, HistorySurvivesRebuildAndResort) {
   s.rebuild_neighbours();
   EXPECT_EQ(s.particles.id, ids) << "no re-sort";
   const auto after_plain = live_histories(s);
-  EXPECT_EQ(before_plain.size(), after_plain.size());
-  for (const auto& [key, h] : before_plain) {
-    const auto it = after_plain.find(key);
-    ASSERT_NE(it, after_plain.end()) << key.first << "-" << key.second;
-    EXPECT_EQ(0, std::memcmp(&h, &it->second, sizeof(ContactHistory)));
-  }
+  expect_same_histories(before_plain, after_plain);
 }
 
 TEST(EngineState, ParticleLeavingTheDomainIsAnError) {
