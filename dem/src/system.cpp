@@ -949,7 +949,7 @@ void System::rebuild_neighbours() {
         const std::uint8_t touching = find(i, np.j[static_cast<std::size_t>(k)], h) ? 1 : 0;
         np.history[static_cast<std::size_t>(k)] = h;
         np.touching[static_cast<std::size_t>(k)] = touching;
-        work += 2 + 7 * touching;
+        work += PairList::entry_units(touching);
       }
       entry_work[i] = work;
     }

@@ -137,6 +137,15 @@ TEST(EngineState, HistorySurvivesRebuildAndResort) {
   const std::vector<std::int64_t> ids = s.particles.id;
   s.rebuild_neighbours();
   EXPECT_EQ(s.particles.id, ids) << "no re-sort";
+  // The carry-over also counts each owner's work for the threads' chunking (PairList::entry_work): a recount.
+  ASSERT_EQ(s.pairs.work_generation, s.pairs.generation);
+  ASSERT_EQ(s.pairs.entry_work.size(), s.particles.size());
+  for (std::size_t i = 0; i < s.particles.size(); ++i) {
+    std::int32_t units = 0;
+    for (std::int32_t k = s.pairs.first[i]; k < s.pairs.first[i + 1]; ++k)
+      units += PairList::entry_units(s.pairs.touching[static_cast<std::size_t>(k)]);
+    ASSERT_EQ(s.pairs.entry_work[i], units) << "particle " << i;
+  }
   const auto after_plain = live_histories(s);
   expect_same_histories(before_plain, after_plain);
 }

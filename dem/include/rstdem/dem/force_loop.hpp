@@ -797,7 +797,7 @@ inline void make_pair_chunks(System& s, int T) {
   } else {
     for (std::size_t i = 0; i < n; ++i) {
       std::int64_t w = cum[i + 1] + 1;
-      for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += 2 + 7 * L.touching[static_cast<std::size_t>(k)];
+      for (std::int32_t k = L.first[i]; k < L.first[i + 1]; ++k) w += PairList::entry_units(L.touching[static_cast<std::size_t>(k)]);
       cum[i + 1] = cum[i] + w;
     }
   }

@@ -134,9 +134,11 @@ struct PairList {
   /// neighbour test runs over the entries in one flat loop (force_loop.hpp, pass 1).
   std::vector<std::int32_t> owner;
   std::uint64_t generation = 0;
-  /// [i]: the threaded loop's work units of i's entries as the list was built (make_pair_chunks: 2 a tested entry,
-  /// 7 more a touching one), written by the rebuild's carry-over in parallel; valid when work_generation ==
-  /// generation (else make_pair_chunks counts them itself).
+  /// The threaded loop's work units of one entry (make_pair_chunks): a touching pair costs about 3.5 times a
+  /// tested entry (passes 2 and 3 and the law against pass 1, callgrind).
+  static constexpr std::int32_t entry_units(std::uint8_t touching) { return 2 + 7 * static_cast<std::int32_t>(touching); }
+  /// [i]: the sum of entry_units over i's entries as the list was built, written by the rebuild's carry-over in
+  /// parallel; valid when work_generation == generation (else make_pair_chunks counts them itself).
   std::vector<std::int32_t> entry_work;
   std::uint64_t work_generation = ~std::uint64_t{0};
   std::vector<std::int32_t> transpose_fill;  ///< scratch of build_incoming: [t * N + p], thread t's next slot for p
