@@ -288,11 +288,18 @@ TEST_P(EngineThreads, UnevenThreadSharesGiveTheBitsOfOne) {
         const auto i = static_cast<std::size_t>(WL.particle[c]);
         ASSERT_TRUE(i >= fs.pair_chunk[t] && i < fs.pair_chunk[t + 1]) << "wall contact " << c << " of particle " << i;
       }
-    // The mixed particles after the barrier by the shares; their own sums zeroed by the gather for the next step.
+    // The mixed particles after the barrier by their pair chunk's thread; their own sums zeroed by the gather for the
+    // next step.
     const std::size_t nm = fs.mixed_particles.size();
+    ASSERT_GT(nm, 0u);
     ASSERT_EQ(fs.mixed_chunk.size(), 3u);
-    EXPECT_EQ(fs.mixed_chunk[1], thread_range_begin(nm, share, 1, 2));
+    EXPECT_EQ(fs.mixed_chunk[0], 0u);
     EXPECT_EQ(fs.mixed_chunk[2], nm);
+    for (std::size_t t = 0; t < 2; ++t)
+      for (std::size_t m = fs.mixed_chunk[t]; m < fs.mixed_chunk[t + 1]; ++m) {
+        const auto p = static_cast<std::size_t>(fs.mixed_particles[m]);
+        ASSERT_TRUE(p >= fs.pair_chunk[t] && p < fs.pair_chunk[t + 1]) << "mixed particle " << p << " on thread " << t;
+      }
     for (const std::int32_t p : fs.mixed_particles) {
       ASSERT_EQ(fs.own_force_N[static_cast<std::size_t>(p)], Vec3::Zero()) << "mixed particle " << p;
       ASSERT_EQ(fs.own_torque_Nm[static_cast<std::size_t>(p)], Vec3::Zero()) << "mixed particle " << p;
@@ -314,7 +321,7 @@ TEST(ThreadChunks, AParticleFedOnlyByAnotherChunkIsMixed) {
   const ForceScratch& fs = s.force_scratch;
   EXPECT_EQ(fs.mixed, (std::vector<std::uint8_t>{0, 0, 1, 1}));
   EXPECT_EQ(fs.mixed_particles, (std::vector<std::int32_t>{2, 3}));
-  EXPECT_EQ(fs.mixed_chunk, (std::vector<std::size_t>{0, 1, 2}));
+  EXPECT_EQ(fs.mixed_chunk, (std::vector<std::size_t>{0, 0, 2})) << "both go to the thread of their chunk [2, 4)";
   // An isolated particle (no pairs at all) is not mixed: only its own chunk touches it.
   s.pairs.first = {0, 1, 1, 1, 1};
   s.pairs.j = {1};

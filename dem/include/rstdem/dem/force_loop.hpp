@@ -766,11 +766,13 @@ void mixed_walls(System& s, const LawTables<Law>& t, std::size_t m0, std::size_t
   }
 }
 
-// Thread t's time before the barrier (pair passes, the unmixed particles' walls and kick), which its chunk's work
-// measures; the mixed particles after the barrier are split by the same shares.
+// Thread t's busy time of its chunk: pair passes, walls and kick, and its chunk's mixed particles after the barrier.
+// Only the part before the barrier is counted as the chunk's work, so the speed measured from the two is lower for
+// a chunk with more mixed particles (the upper side of a border: the half list's j lies mostly above i) and the
+// next chunking gives it fewer pairs: the shares balance each thread's whole step.
 inline std::int64_t chunk_busy_ns(const ForceScratch& fs, std::size_t t) {
   const std::int64_t* b = &fs.thread_busy_ns[ForceScratch::kBusyStride * t];
-  return b[ForceScratch::kBusyPairs] + b[ForceScratch::kBusyWalls] + b[ForceScratch::kBusyKick];
+  return b[ForceScratch::kBusyPairs] + b[ForceScratch::kBusyWalls] + b[ForceScratch::kBusyKick] + b[ForceScratch::kBusyMixed];
 }
 
 // Thread chunks of the pairs: contiguous particle ranges with about equal work (below), once per list and thread
@@ -865,11 +867,16 @@ inline void mark_mixed(System& s, int T) {
   fs.mixed_particles.clear();
   for (std::size_t p = 0; p < n; ++p)
     if (fs.mixed[p]) fs.mixed_particles.push_back(static_cast<std::int32_t>(p));
-  // By the shares, not by the pair chunks: the work after the barrier is then as even as the work before it (by
-  // chunk, the mixed particles, nearly all on one side of a border, went to one thread, which waited that long).
+  // Each by the thread of its own pair chunk, which kicks the unmixed particles around it: their x, v, w, f and tq
+  // share cache lines (in the bench about 400 of 480 mixed particles have an unmixed neighbour in index). Split by
+  // the shares instead, a third of them went to the other thread, and those lines crossed cores twice a step
+  // (2 threads: 0.7 % slower, bench/README.md). That nearly all sit on one side of a border (the half list's j mostly
+  // lies above i) the shares absorb: chunk_busy_ns counts this phase.
   fs.mixed_chunk.resize(static_cast<std::size_t>(T) + 1);
   for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)
-    fs.mixed_chunk[c] = thread_range_begin(fs.mixed_particles.size(), fs.thread_share, c, static_cast<std::size_t>(T));
+    fs.mixed_chunk[c] = static_cast<std::size_t>(
+        std::lower_bound(fs.mixed_particles.begin(), fs.mixed_particles.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) -
+        fs.mixed_particles.begin());
   fs.mixed_threads = T;
 }
 
@@ -965,7 +972,7 @@ double threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std:
   // waits").
   wait_for_count(pair_passes_done, all_arrived);
   lap(ForceScratch::kBusyBarrier);
-  // The mixed particles, by the shares: the pair sums, then the walls and the kick.
+  // The mixed particles of this thread's chunk: the pair sums, then the walls and the kick.
   const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
   gather_pairs(s, m0, m1);
   mixed_walls<Law, kRecord>(s, t, m0, m1);

@@ -174,7 +174,7 @@ struct ForceScratch {
   std::vector<Vec3> wall_force_N, wall_torque_Nm;   ///< [c]: reaction of wall contact c on its wall
   std::vector<std::uint8_t> wall_used;              ///< [c]: contact c was evaluated this step
   /// thread t: particles [pair_chunk[t], pair_chunk[t+1]) and their wall contacts [wall_chunk[t], wall_chunk[t+1]);
-  /// after the barrier the mixed particles [mixed_chunk[t], mixed_chunk[t+1]) of mixed_particles (by the shares)
+  /// after the barrier the mixed particles [mixed_chunk[t], mixed_chunk[t+1]) of mixed_particles (those of its pair chunk)
   std::vector<std::size_t> pair_chunk, wall_chunk, mixed_chunk;
   /// [p]: p receives force from a pair of another thread's chunk than p's own (mark_mixed). Only these
   /// particles go through the slots and the gather; every other particle is written by one thread only, in the
