@@ -216,6 +216,7 @@ void System::read_state(hid_t root) {
     for (std::size_t k = 0; ok && k < L.j.size(); ++k) ok = L.j[k] >= 0 && static_cast<std::size_t>(L.j[k]) < n;
     if (!ok) throw std::runtime_error("checkpoint: inconsistent neighbour list");
     s.pairs.build_incoming();
+    s.prime_rebuild_scratch_();
   }
   s.wall_contacts.particle = from_i64<std::int32_t>(h5::read_int64(cg, "wall_particle"));
   s.wall_contacts.wall = from_i64<std::int32_t>(h5::read_int64(cg, "wall_index"));

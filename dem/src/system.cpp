@@ -534,13 +534,16 @@ bool System::in_domain_(std::size_t i, std::string& error) const {
 void System::apply_permutation_(const std::vector<std::int32_t>& new_to_old) {
   Particles& p = particles;
   const std::size_t n = new_to_old.size();
-  // Gathers into new arrays, by threads over the new indices (each element alone: the same result in any split).
+  // Gathers into the second set of arrays (the last re-sort's old ones: no allocation, no serial zeroing), by
+  // threads over the new indices (each element alone: the same result in any split), then swaps the two sets.
   const int T = n >= kParallelIntegrationMin ? std::max(1, threads) : 1;
-  std::vector<std::int64_t> id(n);
-  std::vector<Vec3> x(n), v(n), w(n), f(n), t(n);
-  std::vector<double> r(n), m(n), inv_m(n), inv_i(n);
-  std::vector<std::int32_t> mat(n);
-  std::vector<std::uint8_t> flags(n);
+  Scratch::ParticleArrays& b = scratch_.resorted;
+  b.resize(n);
+  std::vector<std::int64_t>& id = b.id;
+  std::vector<Vec3>&x = b.x, &v = b.v, &w = b.w, &f = b.f, &t = b.t;
+  std::vector<double>&r = b.r, &m = b.m, &inv_m = b.inv_m, &inv_i = b.inv_i;
+  std::vector<std::int32_t>& mat = b.mat;
+  std::vector<std::uint8_t>& flags = b.flags;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     const auto [k0, k1] = this_thread_range(n, force_scratch.thread_share);
@@ -604,6 +607,24 @@ double wall_distance(const Wall& w, const Vec3& x) {
 }
 
 }  // namespace
+
+// After a checkpoint load: the rebuild's second list, its history records and the re-sort's second particle arrays
+// at the loaded sizes, so that a resumed run touches their pages once here, not in its first rebuilds, as a run
+// that built its own lists has already done (the bench's shear phase from a checkpoint: 2700 page faults in its first 3000 steps, 870 so, at
+// about 8 us each on the 2-vCPU VM; bench/README.md). Their contents are overwritten before they are read.
+void System::prime_rebuild_scratch_() {
+  scratch_.pairs = pairs;
+  scratch_.pairs.generation = 0, scratch_.pairs.work_generation = ~std::uint64_t{0};  // as a new list's
+  const auto touching = static_cast<std::size_t>(std::count(pairs.touching.begin(), pairs.touching.end(), std::uint8_t{1}));
+  scratch_.recs.resize(std::max(scratch_.recs.size(), touching));
+  scratch_.rec_owner.resize(std::max(scratch_.rec_owner.size(), touching));
+  scratch_.resorted.resize(particles.size());
+}
+
+void System::Scratch::ParticleArrays::resize(std::size_t n) {
+  id.resize(n), x.resize(n), v.resize(n), w.resize(n), f.resize(n), t.resize(n);
+  r.resize(n), m.resize(n), inv_m.resize(n), inv_i.resize(n), mat.resize(n), flags.resize(n);
+}
 
 void System::rebuild_neighbours() {
   const auto t0 = std::chrono::steady_clock::now();
