@@ -537,27 +537,21 @@ void System::apply_permutation_(const std::vector<std::int32_t>& new_to_old) {
   // Gathers into the second set of arrays (the last re-sort's old ones: no allocation, no serial zeroing), by
   // threads over the new indices (each element alone: the same result in any split), then swaps the two sets.
   const int T = n >= kParallelIntegrationMin ? std::max(1, threads) : 1;
-  Scratch::ParticleArrays& b = scratch_.resorted;
-  b.resize(n);
-  std::vector<std::int64_t>& id = b.id;
-  std::vector<Vec3>&x = b.x, &v = b.v, &w = b.w, &f = b.f, &t = b.t;
-  std::vector<double>&r = b.r, &m = b.m, &inv_m = b.inv_m, &inv_i = b.inv_i;
-  std::vector<std::int32_t>& mat = b.mat;
-  std::vector<std::uint8_t>& flags = b.flags;
+  Particles& q = scratch_.resorted;
+  q.resize(n);
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     const auto [k0, k1] = this_thread_range(n, force_scratch.thread_share);
     auto gather = [&, k0 = k0, k1 = k1](auto& out, const auto& in) {
       for (std::size_t k = k0; k < k1; ++k) out[k] = in[static_cast<std::size_t>(new_to_old[k])];
     };
-    gather(id, p.id); gather(x, p.position_m); gather(v, p.velocity_m_s); gather(w, p.angular_velocity_rad_s);
-    gather(f, p.force_N); gather(t, p.torque_Nm); gather(r, p.radius_m); gather(m, p.mass_kg);
-    gather(inv_m, p.inv_mass_1_kg); gather(inv_i, p.inv_inertia_1_kgm2); gather(mat, p.material); gather(flags, p.flags);
-    for (std::size_t k = k0; k < k1; ++k) id_to_index_[static_cast<std::size_t>(id[k])] = static_cast<std::int32_t>(k);
+    gather(q.id, p.id); gather(q.position_m, p.position_m); gather(q.velocity_m_s, p.velocity_m_s);
+    gather(q.angular_velocity_rad_s, p.angular_velocity_rad_s); gather(q.force_N, p.force_N); gather(q.torque_Nm, p.torque_Nm);
+    gather(q.radius_m, p.radius_m); gather(q.mass_kg, p.mass_kg); gather(q.inv_mass_1_kg, p.inv_mass_1_kg);
+    gather(q.inv_inertia_1_kgm2, p.inv_inertia_1_kgm2); gather(q.material, p.material); gather(q.flags, p.flags);
+    for (std::size_t k = k0; k < k1; ++k) id_to_index_[static_cast<std::size_t>(q.id[k])] = static_cast<std::int32_t>(k);
   }  // omp parallel
-  p.id.swap(id); p.position_m.swap(x); p.velocity_m_s.swap(v); p.angular_velocity_rad_s.swap(w);
-  p.force_N.swap(f); p.torque_Nm.swap(t); p.radius_m.swap(r); p.mass_kg.swap(m);
-  p.inv_mass_1_kg.swap(inv_m); p.inv_inertia_1_kgm2.swap(inv_i); p.material.swap(mat); p.flags.swap(flags);
+  std::swap(p, q);
 }
 
 namespace {
@@ -621,9 +615,10 @@ void System::prime_rebuild_scratch_() {
   scratch_.resorted.resize(particles.size());
 }
 
-void System::Scratch::ParticleArrays::resize(std::size_t n) {
-  id.resize(n), x.resize(n), v.resize(n), w.resize(n), f.resize(n), t.resize(n);
-  r.resize(n), m.resize(n), inv_m.resize(n), inv_i.resize(n), mat.resize(n), flags.resize(n);
+void Particles::resize(std::size_t n) {
+  id.resize(n), position_m.resize(n), velocity_m_s.resize(n), angular_velocity_rad_s.resize(n), force_N.resize(n);
+  torque_Nm.resize(n), radius_m.resize(n), mass_kg.resize(n), inv_mass_1_kg.resize(n), inv_inertia_1_kgm2.resize(n);
+  material.resize(n), flags.resize(n);
 }
 
 void System::rebuild_neighbours() {

@@ -46,6 +46,7 @@ struct Particles {
   std::vector<std::int32_t> material;
   std::vector<std::uint8_t> flags;
   std::size_t size() const { return id.size(); }
+  void resize(std::size_t n);  ///< every array to n entries (new ones value-initialised)
 };
 
 enum class WallShape : std::uint8_t {
@@ -354,15 +355,7 @@ private:
     std::vector<std::int64_t> binned_id;
     std::vector<double> binned_radius;
     std::vector<std::uint8_t> binned_code;
-    /// The re-sort's second set of particle arrays (apply_permutation_ gathers into them and swaps)
-    struct ParticleArrays {
-      std::vector<std::int64_t> id;
-      std::vector<Vec3> x, v, w, f, t;
-      std::vector<double> r, m, inv_m, inv_i;
-      std::vector<std::int32_t> mat;
-      std::vector<std::uint8_t> flags;
-      void resize(std::size_t n);
-    } resorted;
+    Particles resorted;  ///< the re-sort's second set of particle arrays (apply_permutation_ gathers into it and swaps)
   } scratch_;
   void prime_rebuild_scratch_();
   std::vector<std::int32_t> scratch_i_, scratch_j_;
