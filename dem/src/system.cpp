@@ -604,8 +604,9 @@ double wall_distance(const Wall& w, const Vec3& x) {
 
 // After a checkpoint load: the rebuild's second list, its history records and the re-sort's second particle arrays
 // at the loaded sizes, so that a resumed run touches their pages once here, not in its first rebuilds, as a run
-// that built its own lists has already done (the bench's shear phase from a checkpoint: 2700 page faults in its first 3000 steps, 870 so, at
-// about 8 us each on the 2-vCPU VM; bench/README.md). Their contents are overwritten before they are read.
+// that built its own lists has already done (the bench's shear phase from a checkpoint: 2700 page faults in its
+// first 3000 steps, 790 so, at about 8 us each on the 2-vCPU VM; bench/README.md, "Near and far"). Their contents
+// are overwritten before they are read.
 void System::prime_rebuild_scratch_() {
   scratch_.pairs = pairs;
   scratch_.pairs.generation = 0, scratch_.pairs.work_generation = ~std::uint64_t{0};  // as a new list's
