@@ -150,6 +150,44 @@ TEST(EngineState, HistorySurvivesRebuildAndResort) {
   expect_same_histories(before_plain, after_plain);
 }
 
+// A re-sort moves every array of a particle with it (apply_permutation_ gathers into the kept second set of arrays,
+// System::Scratch::resorted, and swaps): each attribute, looked up by id, is the same before and after, over several
+// re-sorts so that the kept arrays (holding an older order) are reused.
+TEST(EngineState, ResortMovesEveryArrayWithItsParticle) {
+  auto sim = make_bed(5);
+  System& s = sim->system;
+  std::size_t permuted = 0;
+  for (int round = 0; round < 3; ++round) {
+    sim->run(400);
+    s.settings.resort_every_rebuilds = 0;
+    s.rebuild_neighbours();  // the periodic wrap first, so that the re-sort's own rebuild moves nothing
+    const Particles before = s.particles;
+    s.settings.resort_every_rebuilds = 1;
+    s.rebuild_neighbours();
+    const Particles& after = s.particles;
+    ASSERT_EQ(after.size(), before.size());
+    std::vector<std::size_t> was(before.size());
+    for (std::size_t i = 0; i < before.size(); ++i) was[static_cast<std::size_t>(before.id[i])] = i;
+    for (std::size_t k = 0; k < after.size(); ++k) {
+      const std::size_t i = was[static_cast<std::size_t>(after.id[k])];
+      permuted += i != k;
+      ASSERT_EQ(s.index_of(after.id[k]), static_cast<std::int32_t>(k));
+      ASSERT_EQ(after.position_m[k], before.position_m[i]) << "round " << round << ", id " << after.id[k];
+      ASSERT_EQ(after.velocity_m_s[k], before.velocity_m_s[i]);
+      ASSERT_EQ(after.angular_velocity_rad_s[k], before.angular_velocity_rad_s[i]);
+      ASSERT_EQ(after.force_N[k], before.force_N[i]);
+      ASSERT_EQ(after.torque_Nm[k], before.torque_Nm[i]);
+      ASSERT_EQ(after.radius_m[k], before.radius_m[i]);
+      ASSERT_EQ(after.mass_kg[k], before.mass_kg[i]);
+      ASSERT_EQ(after.inv_mass_1_kg[k], before.inv_mass_1_kg[i]);
+      ASSERT_EQ(after.inv_inertia_1_kgm2[k], before.inv_inertia_1_kgm2[i]);
+      ASSERT_EQ(after.material[k], before.material[i]);
+      ASSERT_EQ(after.flags[k], before.flags[i]);
+    }
+  }
+  EXPECT_GT(permuted, 10u) << "the re-sorts must move particles for the test to mean anything";
+}
+
 TEST(EngineState, ParticleLeavingTheDomainIsAnError) {
   Simulation sim;
   System& s = sim.system;
