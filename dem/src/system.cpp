@@ -545,10 +545,7 @@ void System::apply_permutation_(const std::vector<std::int32_t>& new_to_old) {
     auto gather = [&, k0 = k0, k1 = k1](auto& out, const auto& in) {
       for (std::size_t k = k0; k < k1; ++k) out[k] = in[static_cast<std::size_t>(new_to_old[k])];
     };
-    gather(q.id, p.id); gather(q.position_m, p.position_m); gather(q.velocity_m_s, p.velocity_m_s);
-    gather(q.angular_velocity_rad_s, p.angular_velocity_rad_s); gather(q.force_N, p.force_N); gather(q.torque_Nm, p.torque_Nm);
-    gather(q.radius_m, p.radius_m); gather(q.mass_kg, p.mass_kg); gather(q.inv_mass_1_kg, p.inv_mass_1_kg);
-    gather(q.inv_inertia_1_kgm2, p.inv_inertia_1_kgm2); gather(q.material, p.material); gather(q.flags, p.flags);
+    Particles::zip_arrays(q, std::as_const(p), gather);
     for (std::size_t k = k0; k < k1; ++k) id_to_index_[static_cast<std::size_t>(q.id[k])] = static_cast<std::int32_t>(k);
   }  // omp parallel
   std::swap(p, q);
@@ -617,9 +614,7 @@ void System::prime_rebuild_scratch_() {
 }
 
 void Particles::resize(std::size_t n) {
-  id.resize(n), position_m.resize(n), velocity_m_s.resize(n), angular_velocity_rad_s.resize(n), force_N.resize(n);
-  torque_Nm.resize(n), radius_m.resize(n), mass_kg.resize(n), inv_mass_1_kg.resize(n), inv_inertia_1_kgm2.resize(n);
-  material.resize(n), flags.resize(n);
+  zip_arrays(*this, *this, [n](auto& array, auto&) { array.resize(n); });
 }
 
 void System::rebuild_neighbours() {

@@ -870,7 +870,7 @@ inline void mark_mixed(System& s, int T) {
   // Each by the thread of its own pair chunk, which kicks the unmixed particles around it: their x, v, w, f and tq
   // share cache lines (in the bench about 400 of 480 mixed particles have an unmixed neighbour in index). Split by
   // the shares instead, a third of them went to the other thread, and those lines crossed cores twice a step
-  // (2 threads: 0.7 % slower, bench/README.md). That nearly all sit on one side of a border (the half list's j mostly
+  // (2 threads: 0.2-0.7 % slower, bench/README.md, "Near and far"). That nearly all sit on one side of a border (the half list's j mostly
   // lies above i) the shares absorb: chunk_busy_ns counts this phase.
   fs.mixed_chunk.resize(static_cast<std::size_t>(T) + 1);
   for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)

@@ -47,6 +47,14 @@ struct Particles {
   std::vector<std::uint8_t> flags;
   std::size_t size() const { return id.size(); }
   void resize(std::size_t n);  ///< every array to n entries (new ones value-initialised)
+  /// f(a's array, b's array) for each attribute in turn: the one list of the arrays for resizing and re-sorting.
+  template <class A, class B, class F>
+  static void zip_arrays(A& a, B& b, F&& f) {
+    f(a.id, b.id), f(a.position_m, b.position_m), f(a.velocity_m_s, b.velocity_m_s);
+    f(a.angular_velocity_rad_s, b.angular_velocity_rad_s), f(a.force_N, b.force_N), f(a.torque_Nm, b.torque_Nm);
+    f(a.radius_m, b.radius_m), f(a.mass_kg, b.mass_kg), f(a.inv_mass_1_kg, b.inv_mass_1_kg);
+    f(a.inv_inertia_1_kgm2, b.inv_inertia_1_kgm2), f(a.material, b.material), f(a.flags, b.flags);
+  }
 };
 
 enum class WallShape : std::uint8_t {
