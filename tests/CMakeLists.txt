@@ -1,3 +1,9 @@
+# Shared by every test executable: the per-process folder for the tests' files (support/scratch.hpp), removed when
+# all tests of the process passed.
+add_library(rstdem_test_support STATIC support/scratch.cpp)
+target_include_directories(rstdem_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(rstdem_test_support PUBLIC GTest::gtest)
+
 # One GoogleTest executable per module; every *_test.cpp in the module's folder is part of it.
 # Tests that need the data folder or the rstdem binary get them through these definitions.
 function(rstdem_test_module name)
@@ -6,7 +12,7 @@ function(rstdem_test_module name)
     return()
   endif()
   add_executable(${name}_tests ${sources})
-  target_link_libraries(${name}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name}_tests PRIVATE ${ARGN} rstdem_test_support GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name}_tests PRIVATE
     RSTDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RSTDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
@@ -19,6 +25,15 @@ rstdem_test_module(rst_analysis rstdem_analysis)
 rstdem_test_module(dem rstdem_dem)
 rstdem_test_module(viz rstdem_viz)
 rstdem_test_module(pipeline rstdem_pipeline)
+# That a passing test process removes its files, and keeps them when asked (support/check_test_files.cmake).
+if(TARGET common_tests)
+  add_test(NAME TestFiles.RemovedAfterAPassingRunKeptWhenAsked
+           COMMAND ${CMAKE_COMMAND} -DTEST_BINARY=$<TARGET_FILE:common_tests>
+                   -DTEST_FILTER=TestFiles.RemovedWhenAllPassedKeptWhenATestFailedOrWhenAsked
+                   -DFILE_NAME=end_asked/sub/out.csv
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/test_files_check
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/support/check_test_files.cmake)
+endif()
 # CLI-level (end-to-end) tests run the rstdem binary.
 if(TARGET pipeline_tests)
   add_dependencies(pipeline_tests rstdem)

@@ -4,6 +4,7 @@
 
 #include "rstdem/common/error.hpp"
 #include "rstdem/common/h5.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 
@@ -29,7 +30,7 @@ TEST(ParseDouble, ErrorNamesFileLineAndField) {
 }
 
 TEST(H5, RoundTripDatasetsAndAttributes) {
-  const fs::path p = fs::temp_directory_path() / "rstdem_h5_roundtrip.h5";
+  const fs::path p = rstdem::test::scratch_path("h5_roundtrip.h5");
   rstdem::h5::write_atomically(p, [](hid_t f) {
     auto g = rstdem::h5::require_group(f, "a/b");
     std::vector<double> v(3000);

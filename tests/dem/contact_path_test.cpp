@@ -10,6 +10,7 @@
 #include "rstdem/common/ini.hpp"
 #include "rstdem/dem/config.hpp"
 #include "rstdem/dem/contact/overlap_path.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::dem::contact {
 namespace {
@@ -65,7 +66,7 @@ TEST(ContactPath, DampingUsesTheFiniteDifferenceRate) {
 }
 
 TEST(ContactPath, CsvErrorsNameTheLine) {
-  const auto file = (std::filesystem::temp_directory_path() / "contact_path_test_bad.csv").string();
+  const auto file = rstdem::test::scratch_path("contact_path_test_bad.csv").string();
   std::ofstream(file) << "time_s,overlap_m\n0,0\n1e-6,abc\n";
   try {
     read_overlap_path_csv(file);

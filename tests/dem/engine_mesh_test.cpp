@@ -7,6 +7,7 @@
 
 #include "engine_test_util.hpp"
 #include "rstdem/dem/mesh.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::dem {
 namespace {
@@ -246,7 +247,7 @@ std::unique_ptr<Simulation> make_bar_bed() {
 }
 
 TEST(EngineMesh, CheckpointWithRotatingMeshIsBitIdentical) {
-  const auto path = std::filesystem::temp_directory_path() / "rstdem_engine_mesh_checkpoint_test.h5";
+  const auto path = rstdem::test::scratch_path("engine_mesh_checkpoint_test.h5");
   auto straight = make_bar_bed();
   straight->run(6000);
   auto first = make_bar_bed();

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "engine_test_util.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::dem {
 namespace {
@@ -61,7 +62,7 @@ void expect_identical(const System& a, const System& b) {
 }
 
 TEST(EngineState, CheckpointRestartIsBitIdentical) {
-  const auto path = std::filesystem::temp_directory_path() / "rstdem_engine_checkpoint_test.h5";
+  const auto path = rstdem::test::scratch_path("engine_checkpoint_test.h5");
   auto straight = make_bed(3);
   straight->run(6000);
   auto first = make_bed(3);

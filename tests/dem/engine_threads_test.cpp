@@ -17,6 +17,7 @@
 #include "engine_test_util.hpp"
 #include "rstdem/dem/contact/ageing.hpp"
 #include "rstdem/dem/contact/law.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::dem {
 namespace {
@@ -520,8 +521,7 @@ TEST_P(EngineThreads, CheckpointResumeAcrossThreadCounts) {
   const Case c = GetParam();
   Simulation ref;
   run_case(ref, c, 1);
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("rstdem_threads_" + std::to_string(static_cast<int>(c)) + "_" + std::to_string(::getpid()) + ".h5");
+  const auto path = rstdem::test::scratch_path("threads_" + std::to_string(static_cast<int>(c)) + ".h5");
   // 3 threads (uneven chunks) only for the second half: oversubscribed barriers are slow on a loaded machine.
   for (int pair : {0, 1}) {
     const int before = pair == 0 ? 2 : 1, after = pair == 0 ? 1 : 3;

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "rstdem/dem/scenarios/scenario_config.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace rstdem::dem;
@@ -25,7 +26,7 @@ ScenarioConfig fast(std::vector<std::string> extra = {}) {
 }
 fs::path tmp(const std::string& name) {
   // One folder per process: ctest runs every test in its own process, possibly in parallel.
-  const fs::path d = fs::temp_directory_path() / ("rstdem_scenario_test_" + std::to_string(::getpid()));
+  const fs::path d = rstdem::test::scratch_path("scenario");
   fs::create_directories(d);
   return d / name;
 }

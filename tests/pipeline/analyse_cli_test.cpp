@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 
@@ -40,7 +41,7 @@ const nlohmann::json* group_at(const nlohmann::json& summary, double t_h) {
 }  // namespace
 
 TEST(AnalyseCli, ThesisSetWritesTheResultContractAndReproducesTable32) {
-  const fs::path out = fs::temp_directory_path() / "rstdem_analyse_cli";
+  const fs::path out = rstdem::test::scratch_path("analyse_cli");
   fs::remove_all(out);
   ASSERT_EQ(run(std::string(RSTDEM_DATA_DIR) + "/thesis --exclude-sigma-sh-Pa 400 --out " + out.string(),
                 out.string() + ".log"), 0)
@@ -82,7 +83,7 @@ TEST(AnalyseCli, ThesisSetWritesTheResultContractAndReproducesTable32) {
 }
 
 TEST(AnalyseCli, BadInputFailsNamingFileLineAndField) {
-  const fs::path dir = fs::temp_directory_path() / "rstdem_analyse_bad";
+  const fs::path dir = rstdem::test::scratch_path("analyse_bad");
   fs::remove_all(dir);
   fs::create_directories(dir);
   {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rstdem/pipeline/compare.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace rstdem::pipeline;
@@ -31,7 +32,7 @@ void write(const fs::path& dir, const json& j) {
   std::ofstream(dir / "summary.json") << j.dump(2);
 }
 fs::path tmpdir(const std::string& name) {
-  auto p = fs::temp_directory_path() / ("rstdem_compare_" + name + "_" + std::to_string(::getpid()));
+  auto p = rstdem::test::scratch_path("compare_" + name);
   fs::remove_all(p);
   return p;
 }

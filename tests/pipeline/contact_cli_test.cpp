@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "scratch.hpp"
 
 namespace {
 
@@ -31,7 +32,7 @@ std::vector<std::vector<double>> read_csv(const std::string& path, std::string* 
 }
 
 TEST(ContactCli, ExamplePathWritesTheHysteresisLoop) {
-  const auto out = (std::filesystem::temp_directory_path() / "contact_cli_test.csv").string();
+  const auto out = rstdem::test::scratch_path("contact_cli_test.csv").string();
   ASSERT_EQ(run("--config " + kExamples + "contact-eepa.ini --overlap-path " + kExamples +
                 "contact-eepa-path.csv --out " + out + " --no-damping"), 0);
   std::string header;
@@ -52,7 +53,7 @@ TEST(ContactCli, ExamplePathWritesTheHysteresisLoop) {
 }
 
 TEST(ContactCli, OverrideAndBadInputErrors) {
-  const auto out = (std::filesystem::temp_directory_path() / "contact_cli_test2.csv").string();
+  const auto out = rstdem::test::scratch_path("contact_cli_test2.csv").string();
   const std::string base = "--config " + kExamples + "contact-eepa.ini --overlap-path " + kExamples +
                            "contact-eepa-path.csv --out " + out;
   ASSERT_EQ(run(base + " --contact.normal_model hertz"), 0);

@@ -14,6 +14,7 @@
 #include "rstdem/pipeline/design.hpp"
 #include "rstdem/pipeline/diagnose.hpp"
 #include "rstdem/pipeline/replay.hpp"
+#include "scratch.hpp"
 
 using namespace rstdem::pipeline;
 using A = AnalyticCellEvaluator;
@@ -160,7 +161,7 @@ TEST(Diagnose, NextTestConditionsRoundTripThroughAPlanFile) {
     }
   const auto text = plan_text(cond, "next_test_1");
   ASSERT_TRUE(text.has_value());
-  const auto path = std::filesystem::temp_directory_path() / ("rstdem_next_test_" + std::to_string(::getpid()) + ".ini");
+  const auto path = rstdem::test::scratch_path("next_test.ini");
   std::ofstream(path) << *text;
   const auto plan = read_plan(path);
   ASSERT_EQ(plan.conditions.size(), cond.size()) << *text;
@@ -203,7 +204,7 @@ std::string write_summary(const std::vector<MeasuredPoint>& pts, const std::stri
                   {"sigma_sh_Pa", p.condition.sigma_sh_Pa}, {"n", p.n},
                   {"tau_sh_Pa", {{"mean", p.mean_Pa}, {"std", *p.std_Pa}, {"n", p.n},
                                  {"ci80", {p.ci80_Pa->low, p.ci80_Pa->high}}, {"ci95", {p.ci95_Pa->low, p.ci95_Pa->high}}}}});
-  const auto dir = std::filesystem::temp_directory_path() / ("rstdem_diag_" + name + "_" + std::to_string(::getpid()));
+  const auto dir = rstdem::test::scratch_path("diag_" + name);
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "summary.json") << nlohmann::json{{"tool", "test"}, {"shear_points", sp}, {"groups", nlohmann::json::array()}}.dump();
   return dir.string();

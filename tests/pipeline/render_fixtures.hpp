@@ -14,6 +14,7 @@
 
 #include "rstdem/rst_analysis/synth.hpp"
 #include "rstdem/viz/vtk_series.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::test {
 
@@ -21,7 +22,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 inline fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("rstdem_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = rstdem::test::scratch_path(name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

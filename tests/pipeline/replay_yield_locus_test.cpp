@@ -13,6 +13,7 @@
 
 #include "rstdem/pipeline/replay.hpp"
 #include "rstdem/rst_analysis/io.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace rstdem;
@@ -20,7 +21,7 @@ using namespace rstdem;
 namespace {
 const std::string kConfig = std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini";
 const std::vector<std::string> kSmall = {"--cell.box_length_m", "0.016", "--cell.box_width_m", "0.012", "--cell.bed_height_m", "0.010"};
-fs::path out_dir() { return fs::temp_directory_path() / ("rstdem_replay_test_" + std::to_string(::getpid())); }
+fs::path out_dir() { return rstdem::test::scratch_path("replay"); }
 }  // namespace
 
 TEST(ReplayYieldLocus, ThesisZeroHourLocusHasPositiveSlopeAndConsistentPreshear) {
@@ -79,7 +80,7 @@ TEST(ReplayYieldLocus, ThesisZeroHourLocusHasPositiveSlopeAndConsistentPreshear)
 }
 
 TEST(ReplayPlan, PlanFormatErrorsNameTheKey) {
-  const fs::path p = fs::temp_directory_path() / "rstdem_bad_plan.ini";
+  const fs::path p = rstdem::test::scratch_path("bad_plan.ini");
   std::ofstream(p) << "[plan]\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 400 5000\n";
   EXPECT_THROW(pipeline::read_plan(p), std::exception);
   std::ofstream(p) << "[plan]\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 400 800\nconsolidation_time_h = 0 0.5\n";
@@ -91,7 +92,7 @@ TEST(ReplayPlan, PlanFormatErrorsNameTheKey) {
 }
 
 TEST(ReplayPlan, SigmaPreListAndMoistureListGiveTheProduct) {
-  const fs::path p = fs::temp_directory_path() / ("rstdem_plan_moisture_" + std::to_string(::getpid()) + ".ini");
+  const fs::path p = rstdem::test::scratch_path("plan_moisture.ini");
   std::ofstream(p) << "[plan]\nname = wet\nsigma_pre_Pa = 2000 4000\nsigma_sh_Pa = 400 1600 3200\n"
                       "consolidation_time_h = 0 0.5\nconsolidation_stress_Pa = 8611\nmoisture_wt_pct = 2 6.5\nreplicates = 2\n";
   const auto plan = pipeline::read_plan(p);
@@ -128,7 +129,7 @@ TEST(ReplayPlan, SigmaPreListAndMoistureListGiveTheProduct) {
 }
 
 TEST(ReplayPlan, SigmaPreWithoutShearPointAndBadMoistureAreErrors) {
-  const fs::path p = fs::temp_directory_path() / ("rstdem_plan_bad_" + std::to_string(::getpid()) + ".ini");
+  const fs::path p = rstdem::test::scratch_path("plan_bad.ini");
   auto message = [&](const std::string& text) -> std::string {
     std::ofstream(p) << text;
     try {
@@ -174,7 +175,7 @@ TEST(ReplayPlan, MoistureIsAnOverrideAndPartOfTheReplayGroup) {
 }
 
 TEST(ReplayPlan, LoadTestsCarriesMoistureFromExports) {
-  const fs::path dir = fs::temp_directory_path() / ("rstdem_replay_exports_" + std::to_string(::getpid()));
+  const fs::path dir = rstdem::test::scratch_path("replay_exports");
   fs::remove_all(dir);
   rst::Trial t;
   t.meta.test_id = "humid_r1";

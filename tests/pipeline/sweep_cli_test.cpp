@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "scratch.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -18,7 +19,7 @@ struct Fixture {
   fs::path dir;
   std::string args;  // everything except --out
   Fixture() {
-    dir = fs::temp_directory_path() / ("rstdem_sweep_cli_" + std::to_string(::getpid()));
+    dir = rstdem::test::scratch_path("sweep_cli");
     fs::remove_all(dir);
     fs::create_directories(dir);
     std::ofstream(dir / "plan.ini") << "[sweep]\nname = cli\n[fixed]\nmaterial.pull_off_force_N = 0.002\n[vary]\n"
@@ -33,7 +34,7 @@ struct Fixture {
 };
 
 int sh(const std::string& cmd, std::string* out = nullptr) {
-  const std::string log = (fs::temp_directory_path() / ("rstdem_sweep_cli_log_" + std::to_string(::getpid()))).string();
+  const std::string log = rstdem::test::scratch_path("sweep_cli.log").string();
   const int rc = std::system((cmd + " > " + log + " 2>&1").c_str());
   std::ifstream in(log);
   std::stringstream ss;

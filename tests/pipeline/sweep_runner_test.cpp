@@ -14,6 +14,7 @@
 #include "rstdem/common/error.hpp"
 #include "rstdem/pipeline/calibrate.hpp"
 #include "rstdem/pipeline/sweep.hpp"
+#include "scratch.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -42,7 +43,7 @@ SweepPlan grid() {
 SweepTask analytic() { return evaluator_task([] { return std::make_unique<AnalyticCellEvaluator>(); }); }
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("rstdem_sweep_" + name + "_" + std::to_string(::getpid()));
+  const fs::path d = rstdem::test::scratch_path("sweep_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

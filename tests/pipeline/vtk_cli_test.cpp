@@ -11,6 +11,7 @@
 #include "rstdem/dem/simulation.hpp"
 #include "rstdem/pipeline/frames.hpp"
 #include "rstdem/viz/vtk_series.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 using rstdem::dem::Vec3;
@@ -57,7 +58,7 @@ std::string slurp(const fs::path& p) {
 }  // namespace
 
 TEST(VtkCli, CheckpointsBecomeASeriesWithDisplacementContactsAndWalls) {
-  const fs::path dir = fs::temp_directory_path() / "rstdem_vtk_cli";
+  const fs::path dir = rstdem::test::scratch_path("vtk_cli");
   fs::remove_all(dir);
   fs::create_directories(dir);
   auto sim = settled_column(200);
@@ -97,7 +98,7 @@ TEST(VtkCli, CheckpointsBecomeASeriesWithDisplacementContactsAndWalls) {
 }
 
 TEST(VtkCli, WithoutConfigWritesParticlesAndWallsOnly) {
-  const fs::path dir = fs::temp_directory_path() / "rstdem_vtk_cli_noconfig";
+  const fs::path dir = rstdem::test::scratch_path("vtk_cli_noconfig");
   fs::remove_all(dir);
   fs::create_directories(dir);
   auto sim = settled_column(100);

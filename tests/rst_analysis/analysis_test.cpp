@@ -10,6 +10,7 @@
 #include "rstdem/common/h5.hpp"
 #include "rstdem/rst_analysis/analysis.hpp"
 #include "rstdem/rst_analysis/synth.hpp"
+#include "scratch.hpp"
 
 using namespace rstdem::rst;
 namespace fs = std::filesystem;
@@ -69,7 +70,7 @@ TEST(Reduction, FlagsShearWithoutPeak) {
 }
 
 TEST(Analysis, PointsTableTimeLociTakeSigma1FromTheInstantaneousLocus) {
-  const auto dir = fs::temp_directory_path() / "rstdem_analysis_test";
+  const auto dir = rstdem::test::scratch_path("analysis");
   fs::create_directories(dir);
   const auto table = dir / "points.csv";
   std::ofstream(table) << "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,replicate\n"
@@ -168,7 +169,7 @@ TEST(Analysis, StoreHoldsTheTrialCurves) {
   AnalysisInput in;
   in.trials = generate_rst_set(s);
   const auto r = analyse(in, {});
-  const auto out = fs::temp_directory_path() / "rstdem_analysis_test" / "store";
+  const auto out = rstdem::test::scratch_path("analysis_store");
   write_results(out, r, in);
   auto f = rstdem::h5::open_file(out / "analysis.h5", false);
   auto g = rstdem::h5::open_group(f, "trials/t0.5h_s1600Pa_r1");
@@ -235,7 +236,7 @@ TEST(Analysis, MoistureLevelsAreNeverPooled) {
   EXPECT_EQ(j["groups"][1]["moisture_wt_pct"].get<double>(), 6.0);  // sorted: (0 h, 1 wt%), (0 h, 6 wt%), ...
 
   // points.csv carries the moisture and reads back into the same separate groups.
-  const auto out = fs::temp_directory_path() / "rstdem_analysis_test" / "moisture";
+  const auto out = rstdem::test::scratch_path("analysis_moisture");
   write_results(out, r, in);
   std::ifstream pts(out / "points.csv");
   std::string header;
@@ -272,7 +273,7 @@ TEST(Analysis, NoMoistureGivenIsItsOwnLevelAndSerialisesAsNull) {
 }
 
 TEST(Analysis, PointsTableLocusMixingMoistureIsAnError) {
-  const auto dir = fs::temp_directory_path() / "rstdem_analysis_test";
+  const auto dir = rstdem::test::scratch_path("analysis");
   fs::create_directories(dir);
   const auto table = dir / "points_mixed_moisture.csv";
   std::ofstream(table) << "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa,moisture_wt_pct\n"

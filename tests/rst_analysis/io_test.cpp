@@ -6,6 +6,7 @@
 
 #include "rstdem/common/error.hpp"
 #include "rstdem/rst_analysis/io.hpp"
+#include "scratch.hpp"
 
 using namespace rstdem::rst;
 namespace fs = std::filesystem;
@@ -20,7 +21,7 @@ const char* kHeader =
     "# sigma_sh_Pa = 800\n";  // 6 lines; the column header is line 7
 
 fs::path write_tmp(const std::string& name, const std::string& text) {
-  const auto dir = fs::temp_directory_path() / "rstdem_io_test";
+  const auto dir = rstdem::test::scratch_path("io");
   fs::create_directories(dir);
   const auto p = dir / name;
   std::ofstream(p, std::ios::binary) << text;
@@ -155,7 +156,7 @@ TEST(ExportWriter, RoundTrip) {
   t.curve.sigma_Pa = {4000.004, 8611, 1600.5};
   t.curve.tau_Pa = {3100.123, 0, -0.001};
   t.curve.lid_height_m = {0.02, 0.0199995, 0.0199};
-  const auto p = fs::temp_directory_path() / "rstdem_io_test" / "roundtrip.csv";
+  const auto p = rstdem::test::scratch_path("io_roundtrip.csv");
   write_export(p, t);
   const Trial r = read_export(p);
   EXPECT_EQ(r.meta.test_id, "rt");
@@ -235,7 +236,7 @@ TEST(ExportWriter, MoistureRoundTripsAndIsWrittenOnlyWhenSet) {
   t.meta.moisture_wt_pct = 4.25;
   const std::string text = format_export(t);
   EXPECT_NE(text.find("# moisture_wt_pct = 4.25\n"), std::string::npos) << text;
-  const auto p = fs::temp_directory_path() / "rstdem_io_test" / "moisture_roundtrip.csv";
+  const auto p = rstdem::test::scratch_path("io_moisture_roundtrip.csv");
   write_export(p, t);
   const Trial r = read_export(p);
   ASSERT_TRUE(r.meta.moisture_wt_pct.has_value());

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "rstdem/viz/figures.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace rstdem::viz;
@@ -16,7 +17,7 @@ namespace {
 
 fs::path out_dir() {
   static const fs::path d = [] {
-    fs::path p = fs::temp_directory_path() / ("rstdem_viz_figures_" + std::to_string(::getpid()));
+    fs::path p = rstdem::test::scratch_path("viz_figures");
     fs::create_directories(p);
     return p;
   }();

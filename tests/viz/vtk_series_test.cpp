@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "rstdem/viz/vtk_series.hpp"
+#include "scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace rstdem::viz;
@@ -25,7 +26,7 @@ using namespace rstdem::viz;
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("rstdem_viz_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = rstdem::test::scratch_path("viz_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -1,0 +1,30 @@
+// The tests' own file handling (support/scratch.hpp): what the end of a test process does with its folder. That the
+// end really runs it is checked from outside, by TestFiles.RemovedAfterAPassingRunKeptWhenAsked (tests/CMakeLists.txt).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
+
+#include "scratch.hpp"
+
+namespace fs = std::filesystem;
+
+TEST(TestFiles, RemovedWhenAllPassedKeptWhenATestFailedOrWhenAsked) {
+  auto folder_with_a_file = [](const std::string& name) {
+    const fs::path d = rstdem::test::fresh_scratch_dir(name);
+    fs::create_directories(d / "sub");
+    std::ofstream(d / "sub" / "out.csv") << "x_m\n1\n";
+    return d;
+  };
+  const fs::path passed = folder_with_a_file("end_passed"), failed = folder_with_a_file("end_failed"),
+                 asked = folder_with_a_file("end_asked");
+  EXPECT_TRUE(rstdem::test::end_scratch(passed, true, false));
+  EXPECT_FALSE(fs::exists(passed));
+  EXPECT_FALSE(rstdem::test::end_scratch(failed, false, false));
+  EXPECT_TRUE(fs::exists(failed / "sub" / "out.csv")) << "a failed run keeps what it wrote";
+  EXPECT_FALSE(rstdem::test::end_scratch(asked, true, true));
+  EXPECT_TRUE(fs::exists(asked / "sub" / "out.csv")) << "RSTDEM_KEEP_TEST_FILES keeps it";
+  EXPECT_EQ(rstdem::test::scratch_root(), fs::temp_directory_path() / ("rstdem_tests_" + std::to_string(::getpid())));
+}
