@@ -6,6 +6,7 @@
 
 #include "rstdem/common/error.hpp"
 #include "rstdem/common/ini.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::ini {
 namespace {
@@ -29,8 +30,8 @@ po::options_description schema() {
 struct File {
   std::string path;
   explicit File(const std::string& text)
-      : path((std::filesystem::temp_directory_path() /
-              (std::string("ini_test_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".ini")).string()) {
+      : path(rstdem::test::scratch_path(std::string("ini_test_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".ini")
+                 .string()) {
     std::ofstream(path) << text;
   }
   ~File() { std::filesystem::remove(path); }

@@ -8,6 +8,7 @@
 #include "rstdem/common/error.hpp"
 #include "rstdem/common/ini.hpp"
 #include "rstdem/dem/config.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::dem {
 namespace {
@@ -51,8 +52,8 @@ seed = 42
 struct TempIni {
   std::string path;
   explicit TempIni(const std::string& text, const std::string& name = "config_test.ini") {
-    path = (std::filesystem::temp_directory_path() / (std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                                                       "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name() + name)).string();
+    path = rstdem::test::scratch_path(std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + name)
+               .string();
     std::ofstream(path) << text;
   }
   ~TempIni() { std::filesystem::remove(path); }

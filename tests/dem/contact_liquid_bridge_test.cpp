@@ -16,6 +16,7 @@
 #include "rstdem/dem/contact/ageing.hpp"
 #include "rstdem/dem/contact/law.hpp"
 #include "rstdem/dem/contact/liquid_bridge.hpp"
+#include "scratch.hpp"
 
 namespace rstdem::dem {
 namespace {
@@ -282,8 +283,8 @@ liquid_bridge.bridges_per_particle = 4
 struct TempIni {
   std::string path;
   explicit TempIni(const std::string& text) {
-    path = (std::filesystem::temp_directory_path() /
-            (std::string("lb_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".ini")).string();
+    path = rstdem::test::scratch_path(std::string("lb_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".ini")
+               .string();
     std::ofstream(path) << text;
   }
   ~TempIni() { std::filesystem::remove(path); }

@@ -12,7 +12,6 @@
 #include <vector>
 
 #include <omp.h>
-#include <unistd.h>
 
 #include "engine_test_util.hpp"
 #include "rstdem/dem/contact/ageing.hpp"

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <unistd.h>
 
 #include "rstdem/dem/scenarios/scenario_config.hpp"
 #include "scratch.hpp"

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <iostream>
 
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 

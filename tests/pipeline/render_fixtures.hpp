@@ -10,7 +10,6 @@
 #include <string>
 
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include "rstdem/rst_analysis/synth.hpp"
 #include "rstdem/viz/vtk_series.hpp"

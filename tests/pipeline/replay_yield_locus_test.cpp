@@ -8,7 +8,6 @@
 #include <map>
 #include <optional>
 #include <set>
-#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "rstdem/pipeline/replay.hpp"

@@ -1,6 +1,5 @@
 // `rstdem sweep` end to end: local pool, resume, singleton MPI init, and mpirun -np 2 giving the same sweep.csv.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>

@@ -1,7 +1,6 @@
 // Sweep runner library: pool == serial, resume after a crash, failures recorded, plan files, SweepEvaluator.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <atomic>
 #include <cmath>
