@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <unistd.h>
 
@@ -20,11 +21,17 @@ TEST(TestFiles, RemovedWhenAllPassedKeptWhenATestFailedOrWhenAsked) {
   };
   const fs::path passed = folder_with_a_file("end_passed"), failed = folder_with_a_file("end_failed"),
                  asked = folder_with_a_file("end_asked");
-  EXPECT_TRUE(rstdem::test::end_scratch(passed, true, false));
+  std::ostringstream log;
+  EXPECT_TRUE(rstdem::test::end_scratch(passed, true, false, log));
   EXPECT_FALSE(fs::exists(passed));
-  EXPECT_FALSE(rstdem::test::end_scratch(failed, false, false));
+  EXPECT_EQ(log.str(), "") << "a passing run says nothing";
+  EXPECT_FALSE(rstdem::test::end_scratch(failed, false, false, log));
   EXPECT_TRUE(fs::exists(failed / "sub" / "out.csv")) << "a failed run keeps what it wrote";
-  EXPECT_FALSE(rstdem::test::end_scratch(asked, true, true));
+  EXPECT_NE(log.str().find(failed.string()), std::string::npos) << "and names the folder: " << log.str();
+  EXPECT_NE(log.str().find("a test failed"), std::string::npos) << log.str();
+  log.str("");
+  EXPECT_FALSE(rstdem::test::end_scratch(asked, true, true, log));
   EXPECT_TRUE(fs::exists(asked / "sub" / "out.csv")) << "RSTDEM_KEEP_TEST_FILES keeps it";
+  EXPECT_NE(log.str().find("RSTDEM_KEEP_TEST_FILES"), std::string::npos) << log.str();
   EXPECT_EQ(rstdem::test::scratch_root(), fs::temp_directory_path() / ("rstdem_tests_" + std::to_string(::getpid())));
 }

@@ -22,7 +22,7 @@ bool keep_requested() {
 class ScratchCleanup : public ::testing::Environment {
  public:
   void TearDown() override {
-    if (root_made) end_scratch(scratch_root(), ::testing::UnitTest::GetInstance()->Passed(), keep_requested());
+    if (root_made) end_scratch(scratch_root(), ::testing::UnitTest::GetInstance()->Passed(), keep_requested(), std::cerr);
   }
 };
 
@@ -32,26 +32,25 @@ class ScratchCleanup : public ::testing::Environment {
 }  // namespace
 
 const std::filesystem::path& scratch_root() {
-  static const std::filesystem::path root = [] {
-    std::filesystem::path p = std::filesystem::temp_directory_path() / ("rstdem_tests_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(p);
-    root_made = true;
-    return p;
-  }();
+  static const std::filesystem::path root =
+      std::filesystem::temp_directory_path() / ("rstdem_tests_" + std::to_string(::getpid()));
+  // made again when gone: with --gtest_repeat the environment's TearDown removes it after each passing round
+  std::filesystem::create_directories(root);
+  root_made = true;
   return root;
 }
 
 std::filesystem::path scratch_path(const std::string& name) { return scratch_root() / name; }
 
-bool end_scratch(const std::filesystem::path& root, bool all_passed, bool keep) {
+bool end_scratch(const std::filesystem::path& root, bool all_passed, bool keep, std::ostream& log) {
   if (all_passed && !keep) {
     std::error_code ec;
     std::filesystem::remove_all(root, ec);
     if (!ec) return true;
-    std::cerr << "test files: could not remove " << root << ": " << ec.message() << "\n";
+    log << "test files: could not remove " << root << ": " << ec.message() << "\n";
     return false;
   }
-  std::cerr << "test files kept in " << root << (all_passed ? " (RSTDEM_KEEP_TEST_FILES)" : " (a test failed)") << "\n";
+  log << "test files kept in " << root << (all_passed ? " (RSTDEM_KEEP_TEST_FILES)" : " (a test failed)") << "\n";
   return false;
 }
 

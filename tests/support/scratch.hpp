@@ -5,11 +5,12 @@
 // stderr, when one failed, so that what a failing test wrote can be looked at. RSTDEM_KEEP_TEST_FILES=1 keeps it
 // in any case. Before this, every run of the suite left about 550 MB in /tmp (the diagnosis tests' replays).
 #include <filesystem>
+#include <ostream>
 #include <string>
 
 namespace rstdem::test {
 
-/// The process's folder (created on first use): <temp>/rstdem_tests_<pid>.
+/// The process's folder, <temp>/rstdem_tests_<pid> (created when missing).
 const std::filesystem::path& scratch_root();
 
 /// scratch_root() / name, not created (a file's or a folder's path).
@@ -19,7 +20,7 @@ std::filesystem::path scratch_path(const std::string& name);
 std::filesystem::path fresh_scratch_dir(const std::string& name);
 
 /// What the end of the test process does with a folder of test files: removes it when every test passed and
-/// nobody asked to keep it (returns true), else leaves it and names it on stderr.
-bool end_scratch(const std::filesystem::path& root, bool all_passed, bool keep);
+/// nobody asked to keep it (returns true), else leaves it and names it, and why, on `log` (stderr at the end).
+bool end_scratch(const std::filesystem::path& root, bool all_passed, bool keep, std::ostream& log);
 
 }  // namespace rstdem::test
