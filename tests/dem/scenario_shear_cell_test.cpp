@@ -23,12 +23,7 @@ ScenarioConfig fast(std::vector<std::string> extra = {}) {
   o.insert(o.end(), extra.begin(), extra.end());
   return load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini", o);
 }
-fs::path tmp(const std::string& name) {
-  // One folder per process: ctest runs every test in its own process, possibly in parallel.
-  const fs::path d = rstdem::test::scratch_path("scenario");
-  fs::create_directories(d);
-  return d / name;
-}
+fs::path tmp(const std::string& name) { return rstdem::test::scratch_path(name); }  // the process's folder
 const StageReport& report(const ShearCell& c, StageKind k) {
   for (auto it = c.state.reports.rbegin(); it != c.state.reports.rend(); ++it)
     if (it->kind == static_cast<int>(k)) return *it;

@@ -20,12 +20,7 @@ namespace rstdem::test {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-inline fs::path fresh_dir(const std::string& name) {
-  fs::path d = rstdem::test::scratch_path(name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+inline fs::path fresh_dir(const std::string& name) { return rstdem::test::fresh_scratch_dir(name); }
 
 inline json stat(double mean, double half) {
   return {{"mean", mean}, {"std", half / 1.1}, {"n", 3}, {"ci80", {mean - half, mean + half}},

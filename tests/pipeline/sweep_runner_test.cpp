@@ -41,12 +41,7 @@ SweepPlan grid() {
 
 SweepTask analytic() { return evaluator_task([] { return std::make_unique<AnalyticCellEvaluator>(); }); }
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = rstdem::test::scratch_path("sweep_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path fresh_dir(const std::string& name) { return rstdem::test::fresh_scratch_dir("sweep_" + name); }
 
 SweepOptions quiet(unsigned jobs) {
   SweepOptions o;

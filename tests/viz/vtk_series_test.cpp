@@ -25,12 +25,7 @@ using namespace rstdem::viz;
 
 namespace {
 
-fs::path fresh_dir(const std::string& name) {
-  fs::path d = rstdem::test::scratch_path("viz_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path fresh_dir(const std::string& name) { return rstdem::test::fresh_scratch_dir("viz_" + name); }
 
 ParticleFrame make_particles(std::size_t n, unsigned seed) {
   std::mt19937 rng(seed);
