@@ -83,9 +83,7 @@ TEST(AnalyseCli, ThesisSetWritesTheResultContractAndReproducesTable32) {
 }
 
 TEST(AnalyseCli, BadInputFailsNamingFileLineAndField) {
-  const fs::path dir = rstdem::test::scratch_path("analyse_bad");
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = rstdem::test::fresh_scratch_dir("analyse_bad");
   {
     std::ofstream f(dir / "points.csv");
     f << "locus_id,consolidation_time_h,sigma_pre_Pa,tau_pre_Pa,sigma_sh_Pa,tau_sh_Pa\n"

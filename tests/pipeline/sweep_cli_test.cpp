@@ -18,9 +18,7 @@ struct Fixture {
   fs::path dir;
   std::string args;  // everything except --out
   Fixture() {
-    dir = rstdem::test::scratch_path("sweep_cli");
-    fs::remove_all(dir);
-    fs::create_directories(dir);
+    dir = rstdem::test::fresh_scratch_dir("sweep_cli");
     std::ofstream(dir / "plan.ini") << "[sweep]\nname = cli\n[fixed]\nmaterial.pull_off_force_N = 0.002\n[vary]\n"
                                        "material.static_friction = 0.2, 0.45, 0.7\n"
                                        "material.surface_energy_J_m2 = 2, 5\n"

@@ -58,9 +58,7 @@ std::string slurp(const fs::path& p) {
 }  // namespace
 
 TEST(VtkCli, CheckpointsBecomeASeriesWithDisplacementContactsAndWalls) {
-  const fs::path dir = rstdem::test::scratch_path("vtk_cli");
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = rstdem::test::fresh_scratch_dir("vtk_cli");
   auto sim = settled_column(200);
   sim.system.save_checkpoint(dir / "a.h5");
   const Vec3 x0 = sim.system.particles.position_m[sim.system.index_of(40)];
@@ -98,9 +96,7 @@ TEST(VtkCli, CheckpointsBecomeASeriesWithDisplacementContactsAndWalls) {
 }
 
 TEST(VtkCli, WithoutConfigWritesParticlesAndWallsOnly) {
-  const fs::path dir = rstdem::test::scratch_path("vtk_cli_noconfig");
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = rstdem::test::fresh_scratch_dir("vtk_cli_noconfig");
   auto sim = settled_column(100);
   sim.system.save_checkpoint(dir / "a.h5");
   ASSERT_EQ(run((dir / "a.h5").string() + " --out " + (dir / "vtk").string(), dir / "log.txt"), 0) << slurp(dir / "log.txt");
