@@ -18,6 +18,14 @@ if(RSTDEM_NATIVE)
   add_compile_options(-march=native)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# A checking build, not a fast one: AddressSanitizer (out-of-bounds, use-after-free, leaks) and
+# UndefinedBehaviorSanitizer (overflow, misaligned or null access, bad casts), every finding fatal. rstdem and the
+# test executables then carry the runtime defaults of common/sanitizer/defaults.cpp (README, "Sanitizers").
+option(RSTDEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (for checking, not for speed)" OFF)
+if(RSTDEM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # --- dependencies (why each is here: README.md, "Dependencies")
 find_package(MPI REQUIRED COMPONENTS C CXX)      # must precede VTK (Debian VTK 9.1 needs MPI::MPI_C)

@@ -7,3 +7,6 @@ target_link_libraries(rstdem_pipeline PUBLIC rstdem_analysis rstdem_dem rstdem_v
 
 add_executable(rstdem src/main.cpp)
 target_link_libraries(rstdem PRIVATE rstdem_pipeline)
+if(TARGET rstdem_sanitizer_defaults)
+  target_link_libraries(rstdem PRIVATE rstdem_sanitizer_defaults)
+endif()

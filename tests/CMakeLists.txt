@@ -13,6 +13,9 @@ function(rstdem_test_module name)
   endif()
   add_executable(${name}_tests ${sources})
   target_link_libraries(${name}_tests PRIVATE ${ARGN} rstdem_test_support GTest::gtest GTest::gtest_main)
+  if(TARGET rstdem_sanitizer_defaults)
+    target_link_libraries(${name}_tests PRIVATE rstdem_sanitizer_defaults)
+  endif()
   target_compile_definitions(${name}_tests PRIVATE
     RSTDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RSTDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
@@ -37,4 +40,17 @@ endif()
 # CLI-level (end-to-end) tests run the rstdem binary.
 if(TARGET pipeline_tests)
   add_dependencies(pipeline_tests rstdem)
+endif()
+# The sanitizer build checks itself: the instrumentation is on (an overflow is found) and the leak suppressions of
+# common/sanitizer/defaults.cpp, which name third-party libraries only, do not hide a leak of our own code.
+if(TARGET rstdem_sanitizer_defaults)
+  add_executable(sanitizer_probe support/sanitizer_probe.cpp)
+  target_link_libraries(sanitizer_probe PRIVATE rstdem_sanitizer_defaults)
+  add_test(NAME Sanitizer.FindsAHeapOverflow COMMAND sanitizer_probe overflow)
+  set_tests_properties(Sanitizer.FindsAHeapOverflow PROPERTIES
+                       PASS_REGULAR_EXPRESSION "AddressSanitizer: heap-buffer-overflow")
+  add_test(NAME Sanitizer.FindsALeakOfOurOwnCode COMMAND sanitizer_probe leak)
+  set_tests_properties(Sanitizer.FindsALeakOfOurOwnCode PROPERTIES
+                       PASS_REGULAR_EXPRESSION "LeakSanitizer: detected memory leaks")
+  add_test(NAME Sanitizer.CleanRunPasses COMMAND sanitizer_probe clean)
 endif()

@@ -18,6 +18,7 @@
 
 #include "rstdem/common/text.hpp"
 #include "rstdem/common/ini.hpp"
+#include "rstdem/common/leak_check.hpp"
 #include "rstdem/pipeline/replay.hpp"
 #include "rstdem/pipeline/sweep.hpp"
 
@@ -193,6 +194,7 @@ int cmd_sweep(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
     if (std::string(argv[i]) == "--mpi") want_mpi = true;
   if (!want_mpi) return sweep_main(argc, argv, 0);
+  check_leaks_now_not_at_exit();  // the sanitizer build: an MPI rank's leaks are Open MPI's (common/leak_check.hpp)
   MPI_Init(&argc, &argv);
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
