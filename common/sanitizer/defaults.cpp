@@ -15,8 +15,8 @@ extern "C" [[gnu::visibility("default"), gnu::used]] const char* __ubsan_default
 
 // Only third-party libraries that keep memory until the process ends, by design; every allocation of rstdem's own
 // code is still checked. Seen in a run of the whole suite on Debian 12 (2026-12-22): libOSMesa, libmpi and
-// libopen-pal; the other entries are further libraries of the same two runtimes, listed without a report. Mesa's off-screen
-// context (OSMesaMakeCurrent and its driver state, made once per process by VTK's render window) and Open MPI's
+// libopen-pal; the other entries are further libraries of the same two runtimes, listed without a report. Mesa's
+// off-screen context (OSMesaMakeCurrent and its driver state, made once per process by VTK's render window) and Open MPI's
 // runtime (for the rstdem processes of a test that calls MPI; an MPI rank itself checks before MPI_Init instead, by
 // check_leaks_now_not_at_exit in common/leak_check.hpp).
 extern "C" [[gnu::visibility("default"), gnu::used]] const char* __lsan_default_suppressions() {
