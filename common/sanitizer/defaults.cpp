@@ -13,19 +13,13 @@ extern "C" [[gnu::visibility("default"), gnu::used]] const char* __ubsan_default
   return "print_stacktrace=1:halt_on_error=1";
 }
 
-// Only third-party libraries that keep memory until the process ends, by design; every allocation of rstdem's own
-// code is still checked. Seen in a run of the whole suite on Debian 12 (2026-12-22): libOSMesa, libmpi and
-// libopen-pal; the other entries are further libraries of the same two runtimes, listed without a report. Mesa's
-// off-screen context (OSMesaMakeCurrent and its driver state, made once per process by VTK's render window) and Open MPI's
-// runtime (for the rstdem processes of a test that calls MPI; an MPI rank itself checks before MPI_Init instead, by
-// check_leaks_now_not_at_exit in common/leak_check.hpp).
+// Only Mesa's off-screen context (OSMesaMakeCurrent and its driver state, made once per process by VTK's render
+// window), which keeps its memory until the process ends, by design; every allocation of rstdem's own code is still
+// checked. That is the only suppression the suite needs on Debian 12: with it alone, the whole suite but the long DEM
+// replays passed in the option's build (2026-12-23, README "Sanitizers"), and LSan's "Suppressions used" listed it for
+// the figure tests only. Open MPI's runtime needs none: an MPI rank checks its leaks before MPI_Init instead
+// (check_leaks_now_not_at_exit in common/leak_check.hpp), so the entries for Open MPI's libraries and libgallium that
+// 9333273 had are gone.
 extern "C" [[gnu::visibility("default"), gnu::used]] const char* __lsan_default_suppressions() {
-  return "leak:libOSMesa.so\n"
-         "leak:libgallium\n"
-         "leak:libmpi.so\n"
-         "leak:libopen-pal.so\n"
-         "leak:libopen-rte.so\n"
-         "leak:libhwloc.so\n"
-         "leak:libpmix.so\n"
-         "leak:libevent\n";
+  return "leak:libOSMesa.so\n";
 }
