@@ -15,11 +15,9 @@ extern "C" [[gnu::visibility("default"), gnu::used]] const char* __ubsan_default
 
 // Only Mesa's off-screen context (OSMesaMakeCurrent and its driver state, made once per process by VTK's render
 // window), which keeps its memory until the process ends, by design; every allocation of rstdem's own code is still
-// checked. That is the only suppression the suite needs on Debian 12: with it alone, the whole suite but the long DEM
-// replays passed in the option's build (2026-12-23, README "Sanitizers"); in a verbose run of the figure, report, sweep
-// and VTK tests, LSan's "Suppressions used" named it for the figure tests' processes only. Open MPI's runtime needs
-// none: an MPI rank checks its leaks before MPI_Init instead (check_leaks_now_not_at_exit in common/leak_check.hpp), so
-// the entries for Open MPI's libraries and libgallium that 9333273 had are gone.
+// checked. It is the only suppression the suite needs on Debian 12 (README, "Sanitizers": LSan's "Suppressions used"
+// names it for the figure tests' processes only). Open MPI's runtime needs none: an MPI rank checks its leaks before
+// MPI_Init (check_leaks_now_not_at_exit in common/leak_check.hpp).
 extern "C" [[gnu::visibility("default"), gnu::used]] const char* __lsan_default_suppressions() {
   return "leak:libOSMesa.so\n";
 }
