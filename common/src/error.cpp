@@ -1,4 +1,5 @@
 #include "rstdem/common/error.hpp"
+#include "rstdem/common/text.hpp"
 
 #include <cerrno>
 #include <charconv>
@@ -12,12 +13,6 @@ std::string format_location(const std::string& file, long line, const std::strin
   s += ": ";
   if (!field.empty()) s += "field '" + field + "': ";
   return s + msg;
-}
-std::string trim(const std::string& t) {
-  const auto b = t.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = t.find_last_not_of(" \t\r\n");
-  return t.substr(b, e - b + 1);
 }
 }  // namespace
 

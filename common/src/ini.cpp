@@ -1,4 +1,5 @@
 #include "rstdem/common/ini.hpp"
+#include "rstdem/common/text.hpp"
 
 #include <fstream>
 #include <set>
@@ -7,12 +8,6 @@
 namespace rstdem::ini {
 namespace {
 
-std::string trim(const std::string& t) {
-  const auto b = t.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = t.find_last_not_of(" \t\r\n");
-  return t.substr(b, e - b + 1);
-}
 
 std::string known_keys_of(const po::options_description& schema, const std::string& section) {
   std::string list;

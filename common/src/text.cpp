@@ -4,6 +4,25 @@
 
 namespace rstdem {
 
+std::string trim(std::string_view s) {
+  constexpr std::string_view kBlanks = " \t\r\n";
+  const auto b = s.find_first_not_of(kBlanks);
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(kBlanks);
+  return std::string(s.substr(b, e - b + 1));
+}
+
+std::vector<std::string> split_trimmed(std::string_view s, char sep) {
+  std::vector<std::string> pieces;
+  if (s.empty()) return pieces;
+  for (std::size_t from = 0;;) {
+    const auto at = s.find(sep, from);
+    pieces.push_back(trim(s.substr(from, at == std::string_view::npos ? std::string_view::npos : at - from)));
+    if (at == std::string_view::npos) return pieces;
+    from = at + 1;
+  }
+}
+
 std::string markup_escape(const std::string& s) {
   std::string o;
   o.reserve(s.size());

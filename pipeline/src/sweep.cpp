@@ -17,7 +17,6 @@
 #include <iostream>
 #include <mutex>
 #include <set>
-#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -37,23 +36,6 @@ constexpr const char* kFormat = "rstdem-sweep-1";
 // Attributes of a run group that are not parameters (parameters are canonical keys, which contain a dot).
 const std::set<std::string> kReserved = {"status", "error", "wall_time_s"};
 constexpr const char* kConditionsDataset = "conditions";
-
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, sep)) out.push_back(trim(tok));
-  if (!s.empty() && s.back() == sep) out.push_back("");
-  return out;
-}
 
 // Doubles travel between ranks as their bit pattern: exact, and NaN/inf survive (JSON has no NaN).
 std::uint64_t bits(double v) {
@@ -564,7 +546,7 @@ SweepPlan read_sweep_plan(const fs::path& path, const std::vector<TestCondition>
         fixed[key] = parse_double(value, file, ln, key);
       } else {
         std::vector<double> levels;
-        for (const auto& tok : split(value, ',')) levels.push_back(parse_double(tok, file, ln, key));
+        for (const auto& tok : split_trimmed(value, ',')) levels.push_back(parse_double(tok, file, ln, key));
         vary[key] = levels;
       }
     }
@@ -579,7 +561,7 @@ SweepPlan read_sweep_plan(const fs::path& path, const std::vector<TestCondition>
     const long ln = static_cast<long>(i + 1);
     const std::string t = trim(lines[i]);
     if (t.empty() || t[0] == '#') continue;
-    const auto cells = split(t, ',');
+    const auto cells = split_trimmed(t, ',');
     if (header.empty()) {
       header = cells;
       for (std::size_t c = 0; c < header.size(); ++c) {

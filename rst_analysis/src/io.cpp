@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "rstdem/common/error.hpp"
+#include "rstdem/common/text.hpp"
 
 namespace rstdem::rst {
 namespace fs = std::filesystem;
@@ -33,12 +34,6 @@ std::optional<Step> parse_step(const std::string& n) {
 }
 
 namespace {
-std::string trim(const std::string& t) {
-  const auto b = t.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = t.find_last_not_of(" \t\r\n");
-  return t.substr(b, e - b + 1);
-}
 
 std::string read_text(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

@@ -4,25 +4,14 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
-#include <sstream>
 
 #include "rstdem/common/error.hpp"
+#include "rstdem/common/text.hpp"
 #include "rstdem/dem/contact/law.hpp"
 
 namespace rstdem::dem::contact {
 namespace {
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream ss(line);
-  std::string cell;
-  while (std::getline(ss, cell, ',')) {
-    const auto b = cell.find_first_not_of(" \t\r");
-    const auto e = cell.find_last_not_of(" \t\r");
-    cells.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
-  }
-  return cells;
-}
 
 template <class Law>
 std::vector<OverlapPathRow> drive(const typename Law::Params& params, double radius_m, double mass_kg,
@@ -67,7 +56,7 @@ std::vector<OverlapSample> read_overlap_path_csv(const std::string& path) {
   while (std::getline(in, line)) {
     ++number;
     if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
-    const auto cells = split(line);
+    const auto cells = split_trimmed(line, ',');
     if (time_col < 0) {
       for (std::size_t c = 0; c < cells.size(); ++c) {
         if (cells[c] == "time_s") time_col = static_cast<int>(c);

@@ -1,10 +1,20 @@
 #pragma once
-// Small text helpers shared by the writers (VTK .pvd XML, report HTML) and the run stores (ids, overrides).
+// Small text helpers shared by the readers (INI files, CSV cells, sweep overrides), the writers (VTK .pvd XML, report
+// HTML) and the run stores (ids, overrides).
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace rstdem {
+
+/// s without its leading and trailing blanks (space, tab, CR, LF): a key, value or cell as the user meant it, also
+/// from a file saved with CRLF line ends.
+std::string trim(std::string_view s);
+
+/// s cut at every sep, each piece trimmed. A trailing sep gives a last, empty piece ("a,b," -> "a", "b", ""), so a
+/// missing last value is seen, not lost; an empty s gives no pieces.
+std::vector<std::string> split_trimmed(std::string_view s, char sep);
 
 /// Escapes &, <, > and " for XML/HTML text and attribute values.
 std::string markup_escape(const std::string& s);
