@@ -16,25 +16,7 @@ using test::soft_material;
 
 constexpr double kR = 1e-3;
 
-struct OneSphere {
-  Simulation sim;
-  Material m = soft_material(0.3, 0.5);
-  WallMaterial w = test::wall_like(m, 0.5, 0.3);
-  OneSphere(const Vec3& x0, const Wall& floor, const Vec3& v0 = Vec3::Zero()) {
-    System& s = sim.system;
-    s.materials = {inertia_of(m)};
-    s.settings.dt_s = 1e-5;
-    s.settings.skin_m = 0.2e-3;
-    s.add_particle(x0, kR, 0, v0);
-    s.add_wall(floor);
-    sim.use_law(m, w, ContactOptions{});
-  }
-  double weight_N() const { return sim.system.particles.mass_kg[0] * 9.81; }
-  double hertz_N(double overlap) const {
-    const double e_star = particle_wall_pair(m, w, ContactOptions{}).eff_youngs_modulus_Pa;
-    return 4.0 / 3.0 * e_star * std::sqrt(kR) * std::pow(overlap, 1.5);
-  }
-};
+using test::OneSphere;
 
 // 10 mm square in z = 0 whose shared diagonal runs along x = y.
 Wall square_floor() {
@@ -64,7 +46,7 @@ TEST(EngineMesh, SphereRestsOnSharedDiagonalWithoutDoubleForce) {
 TEST(EngineMesh, SphereRollingAcrossSharedEdgeFeelsThePlaneForce) {
   const Vec3 x0(-1.5e-3, 0.5e-3, 0.99e-3), v0(0.05, 0, 0);
   OneSphere mesh(x0, square_floor(), v0);
-  OneSphere plane(x0, test::plane(Vec3::Zero(), Vec3::UnitZ()), v0);
+  OneSphere plane(x0, test::floor_plane(), v0);
   double max_diff = 0.0;
   bool crossed_from_lower = false, crossed_to_upper = false;
   for (int k = 0; k < 8000; ++k) {
@@ -95,10 +77,7 @@ struct PressedSphere {
     sim.use_law(m, w, ContactOptions{});
     sim.run(1);
   }
-  double hertz_N(double overlap) const {
-    const double e_star = particle_wall_pair(m, w, ContactOptions{}).eff_youngs_modulus_Pa;
-    return 4.0 / 3.0 * e_star * std::sqrt(kR) * std::pow(overlap, 1.5);
-  }
+  double hertz_N(double overlap) const { return test::hertz_wall_force_N(m, w, kR, overlap); }
 };
 
 TEST(EngineMesh, BoxEdgeContactPushesAlongClosestPointDirection) {
@@ -176,19 +155,10 @@ TEST(EngineMesh, RotatingBarPushesSphereWithBalancedTorque) {
 }
 
 TEST(EngineMesh, ServoMeshLidReachesTargetForce) {
-  OneSphere o(Vec3(0, 0, 1.0e-3), test::plane(Vec3::Zero(), Vec3::UnitZ()));
-  System& s = o.sim.system;
+  OneSphere o(Vec3(0, 0, 1.0e-3), test::floor_plane());
   Wall lid = make_mesh_wall(Vec3(0, 0, 2.1e-3), make_box_mesh(Vec3(0, 0, 0.5e-3), Vec3(3e-3, 3e-3, 0.5e-3)));
   lid.normal = -Vec3::UnitZ();
-  lid.servo = true;
-  lid.servo_target_N = 0.01;
-  lid.servo_gain_m_Ns = 0.5;
-  lid.servo_max_speed_m_s = 0.01;
-  s.add_wall(lid);
-  o.sim.run(40000);
-  EXPECT_NEAR(s.walls[1].load_N(), 0.01, 1e-4 * 0.01);
-  EXPECT_NEAR(s.walls[0].load_N(), 0.01 + o.weight_N(), 1e-4 * 0.01);
-  EXPECT_LT(s.walls[1].point_m.z(), 2.0e-3) << "the lid moved down onto the sphere";
+  test::expect_servo_lid_reaches_target_force(o, lid);
 }
 
 TEST(EngineMesh, RadialBarsGeometry) {

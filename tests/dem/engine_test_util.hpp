@@ -1,5 +1,7 @@
 #pragma once
 // Small builders shared by the engine tests.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 
@@ -46,6 +48,50 @@ inline Wall plane(const Vec3& point, const Vec3& normal) {
   w.point_m = point;
   w.normal = normal;
   return w;
+}
+
+/// Hertz's force between a sphere of radius R and a flat wall at overlap delta: F = 4/3 E* sqrt(R) delta^1.5.
+inline double hertz_wall_force_N(const Material& m, const WallMaterial& w, double radius_m, double overlap_m) {
+  const double e_star = particle_wall_pair(m, w, ContactOptions{}).eff_youngs_modulus_Pa;
+  return 4.0 / 3.0 * e_star * std::sqrt(radius_m) * std::pow(overlap_m, 1.5);
+}
+
+/// The floor z = 0, facing up.
+inline Wall floor_plane() { return plane(Vec3::Zero(), Vec3::UnitZ()); }
+
+/// One sphere (radius 1 mm unless given, soft material, restitution 0.3) released at x0 above `floor` (wall 0), with
+/// gravity: the wall tests' single-contact case, whose rest state is Hertz at the sphere's weight.
+struct OneSphere {
+  Simulation sim;
+  Material m = soft_material(0.3, 0.5);
+  WallMaterial w = wall_like(m, 0.5, 0.3);
+  double radius_m;
+  OneSphere(const Vec3& x0, const Wall& floor, const Vec3& v0 = Vec3::Zero(), double radius = 1e-3) : radius_m(radius) {
+    System& s = sim.system;
+    s.materials = {inertia_of(m)};
+    s.settings.dt_s = 1e-5;
+    s.settings.skin_m = 0.2e-3;
+    s.add_particle(x0, radius, 0, v0);
+    s.add_wall(floor);
+    sim.use_law(m, w, ContactOptions{});
+  }
+  double weight_N() const { return sim.system.particles.mass_kg[0] * 9.81; }
+  double hertz_N(double overlap_m) const { return hertz_wall_force_N(m, w, radius_m, overlap_m); }
+};
+
+/// A servo lid (wall 1, above the sphere resting on wall 0, facing down) driven to 0.01 N: it must settle on the
+/// sphere with that load, and the floor must carry the lid's load plus the weight. Shared by the plane and mesh lids.
+inline void expect_servo_lid_reaches_target_force(OneSphere& o, Wall lid) {
+  System& s = o.sim.system;
+  lid.servo = true;
+  lid.servo_target_N = 0.01;
+  lid.servo_gain_m_Ns = 0.5;
+  lid.servo_max_speed_m_s = 0.01;
+  s.add_wall(lid);
+  o.sim.run(40000);
+  EXPECT_NEAR(s.walls[1].load_N(), 0.01, 1e-4 * 0.01);
+  EXPECT_NEAR(s.walls[0].load_N(), 0.01 + o.weight_N(), 1e-4 * 0.01);
+  EXPECT_LT(s.walls[1].point_m.z(), 2.0e-3) << "the lid moved down onto the sphere";
 }
 
 /// Random gas of `n` spheres of radius ~1 mm in a box, with random velocities (no overlaps).

@@ -8,37 +8,20 @@ namespace {
 
 using test::soft_material;
 
-struct OneSphere {
-  Simulation sim;
-  Material m = soft_material(0.3, 0.5);
-  WallMaterial w = test::wall_like(m, 0.5, 0.3);
-  explicit OneSphere(double z0, double radius = 1e-3) {
-    System& s = sim.system;
-    s.materials = {inertia_of(m)};
-    s.settings.dt_s = 1e-5;
-    s.settings.skin_m = 0.2e-3;
-    s.add_particle(Vec3(0, 0, z0), radius, 0);
-    s.add_wall(test::plane(Vec3::Zero(), Vec3::UnitZ()));
-    sim.use_law(m, w, ContactOptions{});
-  }
-  double weight_N() const { return sim.system.particles.mass_kg[0] * 9.81; }
-};
+using test::OneSphere;
 
 TEST(EngineWalls, SphereComesToRestAtHertzOverlap) {
-  OneSphere o(1.3e-3);
+  OneSphere o(Vec3(0, 0, 1.3e-3), test::floor_plane());
   o.sim.run(20000);
   const System& s = o.sim.system;
-  const double radius = 1e-3;
-  const double delta = radius - s.particles.position_m[0].z();
-  const double e_star = particle_wall_pair(o.m, o.w, ContactOptions{}).eff_youngs_modulus_Pa;
-  const double hertz = 4.0 / 3.0 * e_star * std::sqrt(radius) * std::pow(delta, 1.5);
+  const double delta = o.radius_m - s.particles.position_m[0].z();
   EXPECT_LT(s.particles.velocity_m_s[0].norm(), 1e-6);
-  EXPECT_NEAR(hertz, o.weight_N(), 1e-4 * o.weight_N());
+  EXPECT_NEAR(o.hertz_N(delta), o.weight_N(), 1e-4 * o.weight_N());
   EXPECT_NEAR(-s.walls[0].force_N.z(), o.weight_N(), 1e-4 * o.weight_N()) << "load on the floor";
 }
 
 TEST(EngineWalls, LoveWeberStressOfARestingSphere) {
-  OneSphere o(1.0e-3);
+  OneSphere o(Vec3(0, 0, 1.0e-3), test::floor_plane());
   o.sim.record_every_n_steps = 1;
   o.sim.run(20000);
   const double radius = 1e-3, volume = 4.0 / 3.0 * std::numbers::pi * radius * radius * radius;
@@ -53,7 +36,7 @@ TEST(EngineWalls, LoveWeberStressOfARestingSphere) {
 
 // A sphere at rest on a belt that starts moving at u: sliding until rolling, then v = 2/7 u.
 TEST(EngineWalls, SphereOnMovingPlaneReachesRollingSpeed) {
-  OneSphere o(1.0e-3);
+  OneSphere o(Vec3(0, 0, 1.0e-3), test::floor_plane());
   o.sim.run(5000);
   const double u = 0.1;
   o.sim.system.walls[0].velocity_m_s = Vec3(u, 0, 0);
@@ -68,7 +51,7 @@ TEST(EngineWalls, SphereOnMovingPlaneReachesRollingSpeed) {
 // A plane spinning about z drags a sphere at radius r0: the torque recorded on the wall about its axis is
 // exactly what the sphere gains as angular momentum about that axis (gravity and the normal force have none).
 TEST(EngineWalls, SpinningPlaneTorqueBalancesSphereAngularMomentum) {
-  OneSphere o(1.0e-3);
+  OneSphere o(Vec3(0, 0, 1.0e-3), test::floor_plane());
   System& s = o.sim.system;
   s.particles.position_m[0] = Vec3(0.01, 0, 1.0e-3);
   o.sim.run(3000);
@@ -85,18 +68,8 @@ TEST(EngineWalls, SpinningPlaneTorqueBalancesSphereAngularMomentum) {
 }
 
 TEST(EngineWalls, ServoLidReachesTargetForce) {
-  OneSphere o(1.0e-3);
-  System& s = o.sim.system;
-  Wall lid = test::plane(Vec3(0, 0, 2.1e-3), -Vec3::UnitZ());
-  lid.servo = true;
-  lid.servo_target_N = 0.01;
-  lid.servo_gain_m_Ns = 0.5;
-  lid.servo_max_speed_m_s = 0.01;
-  s.add_wall(lid);
-  o.sim.run(40000);
-  EXPECT_NEAR(s.walls[1].load_N(), 0.01, 1e-4 * 0.01);
-  EXPECT_NEAR(s.walls[0].load_N(), 0.01 + o.weight_N(), 1e-4 * 0.01);
-  EXPECT_LT(s.walls[1].point_m.z(), 2.0e-3) << "the lid moved down onto the sphere";
+  OneSphere o(Vec3(0, 0, 1.0e-3), test::floor_plane());
+  test::expect_servo_lid_reaches_target_force(o, test::plane(Vec3(0, 0, 2.1e-3), -Vec3::UnitZ()));
 }
 
 // Coaxial cylinders: a sphere thrown outwards bounces off the outer wall, one thrown inwards off the inner;
