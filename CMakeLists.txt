@@ -18,6 +18,12 @@ if(RSTDEM_NATIVE)
   add_compile_options(-march=native)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12 in C++20 mode reports a bogus -Wrestrict overlap in libstdc++'s string concatenation ("literal" + string;
+# the same report in googletest#4108 and opentelemetry-cpp#2134): eight of them buried the one real warning the
+# build had (a range-for over a temporary's member in cmd_calibrate.cpp, which printed freed memory).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 # A checking build, not a fast one: AddressSanitizer (out-of-bounds, use-after-free, leaks) and
 # UndefinedBehaviorSanitizer (overflow, misaligned or null access, bad casts), every finding fatal. rstdem and the
 # test executables then carry the runtime defaults of common/sanitizer/defaults.cpp (README, "Sanitizers").

@@ -18,12 +18,7 @@ int run(const std::string& args, const fs::path& log) {
   return std::system((std::string(RSTDEM_BINARY) + " analyse " + args + " > " + log.string() + " 2>&1").c_str());
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using rstdem::test::slurp;
 
 std::size_t count_lines(const fs::path& p) {
   std::ifstream in(p);

@@ -173,7 +173,9 @@ TEST(Diagnose, NextTestConditionsRoundTripThroughAPlanFile) {
     x.consolidation_time_h = c.consolidation_time_h;
     x.moisture_wt_pct = c.moisture_wt_pct;
     got.insert(x.label());
-    if (c.consolidation_time_h > 0) EXPECT_EQ(c.consolidation_stress_Pa, 4305.5);
+    if (c.consolidation_time_h > 0) {
+      EXPECT_EQ(c.consolidation_stress_Pa, 4305.5);
+    }
   }
   EXPECT_EQ(want, got) << *text;
   std::filesystem::remove(path);

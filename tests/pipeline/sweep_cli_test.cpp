@@ -41,10 +41,7 @@ int sh(const std::string& cmd, std::string* out = nullptr) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using rstdem::test::slurp;
 
 std::vector<std::string> lines(const std::string& s) {
   std::vector<std::string> v;

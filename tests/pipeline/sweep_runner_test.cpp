@@ -58,10 +58,7 @@ std::map<std::string, std::pair<std::string, std::map<std::string, double>>> str
   return out;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using rstdem::test::slurp;
 
 TEST(SweepRunner, FactorialPlanHasStableDistinctIds) {
   const SweepPlan p = grid();

@@ -38,12 +38,7 @@ Trial synthetic_trial(double tau_pre, double tau_peak, bool drop_after_peak, dou
   return t;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using rstdem::test::slurp;
 }  // namespace
 
 TEST(Reduction, SteadyStateAndPeak) {
@@ -136,7 +131,9 @@ TEST(Analysis, EveryTrialIsReportedWithItsReason) {
       ++excluded;
       EXPECT_FALSE(p.exclusions.front().empty());
     }
-    if (p.sigma_sh_nominal_Pa == 400.0) EXPECT_FALSE(p.kept());
+    if (p.sigma_sh_nominal_Pa == 400.0) {
+      EXPECT_FALSE(p.kept());
+    }
   }
   EXPECT_NE(r.points[5].exclusions.front().find("no peak"), std::string::npos);
   const auto j = summary_json(r);
@@ -216,9 +213,10 @@ TEST(Analysis, MoistureLevelsAreNeverPooled) {
   ASSERT_EQ(r.loci.size(), 8u);
   for (const auto& L : r.loci) {
     ASSERT_TRUE(L.moisture_wt_pct.has_value());
-    if (L.consolidation_time_h > 0)  // sigma_1 of a time locus comes from the t = 0 locus of the same moisture
+    if (L.consolidation_time_h > 0) {  // sigma_1 of a time locus comes from the t = 0 locus of the same moisture
       EXPECT_NE(L.sigma_1_source.find("_w" + std::to_string(static_cast<int>(*L.moisture_wt_pct)) + "wt_"), std::string::npos)
           << L.locus_id << ": " << L.sigma_1_source;
+    }
   }
   ASSERT_EQ(r.shear_points.size(), 16u);  // 2 times x 4 sigma_sh x 2 moisture levels
   for (const auto& p : r.shear_points) {

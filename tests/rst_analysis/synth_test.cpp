@@ -163,6 +163,8 @@ TEST(ThesisSet, ReproducesTable32AndFlagsTheInconsistentRow) {
     bool by_rule = false;
     for (const auto& e : p.exclusions) by_rule = by_rule || e.find("bench-transfer defect rule") != std::string::npos;
     EXPECT_EQ(defect, by_rule) << p.trial_id;
-    if (p.sigma_sh_nominal_Pa != 400.0 && !defect) EXPECT_TRUE(p.kept()) << p.trial_id;
+    if (p.sigma_sh_nominal_Pa != 400.0 && !defect) {
+      EXPECT_TRUE(p.kept()) << p.trial_id;
+    }
   }
 }

@@ -23,4 +23,8 @@ std::filesystem::path fresh_scratch_dir(const std::string& name);
 /// nobody asked to keep it (returns true), else leaves it and names it, and why, on `log` (stderr at the end).
 bool end_scratch(const std::filesystem::path& root, bool all_passed, bool keep, std::ostream& log);
 
+/// The whole of a file (one the test or the program under test wrote) as text; "" when it cannot be read, so that
+/// the test's expectation on the content is what fails.
+std::string slurp(const std::filesystem::path& path);
+
 }  // namespace rstdem::test

@@ -56,12 +56,7 @@ vtkSmartPointer<vtkPolyData> read(const fs::path& p) {
   return out;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream i(p);
-  std::stringstream s;
-  s << i.rdbuf();
-  return s.str();
-}
+using rstdem::test::slurp;
 
 std::vector<std::pair<double, std::string>> pvd_entries(const fs::path& p) {
   std::vector<std::pair<double, std::string>> out;
