@@ -8,7 +8,6 @@
 namespace rstdem::ini {
 namespace {
 
-
 std::string known_keys_of(const po::options_description& schema, const std::string& section) {
   std::string list;
   for (const auto& o : schema.options()) {
