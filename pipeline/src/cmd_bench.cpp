@@ -15,7 +15,8 @@ int cmd_bench(int argc, char** argv) {
   dem::ShearBoxOptions o;
   po::options_description desc(
       "usage: rstdem bench shear-box [options]\n"
-      "The case of /work/shared/peers/liggghts-shear.in (10044 spheres, periodic x/y, floor, settle then shear).\n"
+      "The case of the peers' LIGGGHTS input liggghts-shear.in (bench/compare-peers.sh runs both; 10044 spheres,\n"
+      "periodic x/y, floor, settle then shear).\n"
       "Prints 'phase settle: <rate> particle-steps/s', 'phase shear: ...' and the particle count");
   desc.add_options()("help,h", "this help")
       ("threads", po::value<int>(&o.threads)->default_value(1), "OpenMP threads for the force loop")

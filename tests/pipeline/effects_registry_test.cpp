@@ -1,5 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
 #include "rstdem/pipeline/effects.hpp"
 #include "rstdem/pipeline/evaluator.hpp"
 
@@ -29,6 +34,18 @@ TEST(EffectRegistry, UserEffectsAppendAndDuplicatesAreRejected) {
   EXPECT_EQ(r.at("my_effect").display_name, "my_effect");
   EXPECT_THROW(r.add({"pull_off", "", {{"k", "-", 0, 1, 0, 1, false}}, "", "", {}, true}), std::invalid_argument);
   EXPECT_THROW(r.at("nope"), std::out_of_range);
+}
+
+// effects() of a temporary registry returns the vector itself, not a reference into the dying registry: the
+// range-for that printed freed memory in `rstdem diagnose --help` (00213f9) is now safe wherever it is written.
+static_assert(std::is_reference_v<decltype(std::declval<const EffectRegistry&>().effects())>);
+static_assert(!std::is_reference_v<decltype(EffectRegistry::builtin().effects())>);
+
+TEST(EffectRegistry, RangeForOverATemporaryRegistryReadsLiveEffects) {
+  std::vector<std::string> names;
+  for (const auto& e : EffectRegistry::builtin().effects()) names.push_back(e.name);
+  EXPECT_EQ(names, EffectRegistry::builtin().names());
+  EXPECT_EQ(names.size(), 5u);
 }
 
 TEST(AnalyticEvaluator, SignaturesAndRunCounting) {

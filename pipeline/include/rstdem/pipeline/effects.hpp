@@ -4,6 +4,7 @@
 // analytic stand-in now, the DEM replay later) maps those keys to its sub-models. Independent of the DEM code.
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace rstdem::pipeline {
@@ -40,7 +41,10 @@ class EffectRegistry {
  public:
   static EffectRegistry builtin();
   void add(Effect e);  // throws on a duplicate name
-  const std::vector<Effect>& effects() const { return effects_; }
+  /// A reference into this registry; on a temporary (`EffectRegistry::builtin().effects()`) the && overload
+  /// returns the vector by value instead, so a range-for over it cannot read a destroyed registry.
+  const std::vector<Effect>& effects() const& { return effects_; }
+  std::vector<Effect> effects() && { return std::move(effects_); }
   const Effect& at(const std::string& name) const;
   bool contains(const std::string& name) const;
   std::vector<std::string> names() const;
