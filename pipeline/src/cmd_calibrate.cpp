@@ -254,10 +254,8 @@ int cmd_diagnose(int argc, char** argv) {
   const auto overrides = ini::parse_tool_command_line(argc, argv, opts, vm);
   if (vm.count("help")) {
     std::cout << opts << "\nRegistered effects:";
-    // The registry in a local: a range-for over a member of a temporary reads freed memory (C++20 extends the
-    // life of the range expression's result only, not of the temporary it is a member of).
-    const EffectRegistry registry = EffectRegistry::builtin();
-    for (const auto& e : registry.effects()) std::cout << "\n  " << e.name << ": " << e.signature;
+    // Safe on a temporary: EffectRegistry::effects() && returns the vector itself (effects.hpp).
+    for (const auto& e : EffectRegistry::builtin().effects()) std::cout << "\n  " << e.name << ": " << e.signature;
     std::cout << "\nSee docs/calibration.md.\n";
     return 0;
   }

@@ -79,8 +79,9 @@ void expect_touching_only_matches_range(const Material& m, bool expected) {
   const double range = Law::interaction_range_m(p, 1e-3, 0.4e-3);
   if (Law::touching_only) {
     EXPECT_EQ(range, 0.0);
+  } else {
+    EXPECT_GT(range, 0.0);
   }
-  else EXPECT_GT(range, 0.0);
 }
 
 TEST(LiquidBridge, OnlyLawsWithoutRangeAreTouchingOnly) {

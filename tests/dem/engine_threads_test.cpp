@@ -216,8 +216,9 @@ void expect_busy(const Simulation& sim, Case c) {
   EXPECT_GT(-s.walls[0].force_N.z(), 0.01) << "the floor carries the bed";
   if (c == Case::HertzBox) {
     EXPECT_GT(s.walls[1].force_N.norm(), 0.0) << "lid in contact";
+  } else {
+    EXPECT_GT(s.walls[1].force_N.norm() + s.walls[2].force_N.norm(), 0.0) << "cylinders in contact";
   }
-  else EXPECT_GT(s.walls[1].force_N.norm() + s.walls[2].force_N.norm(), 0.0) << "cylinders in contact";
   EXPECT_GT(s.walls[0].torque_Nm.norm(), 0.0);
 }
 
