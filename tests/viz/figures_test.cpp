@@ -24,6 +24,18 @@ fs::path out_dir() {
   return d;
 }
 
+// Pixels within `band` px of the image's border that are not the white background.
+std::size_t ink_at_edge(const Image& img, int band) {
+  std::size_t ink = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      if (x >= band && x < img.width - band && y >= band && y < img.height - band) continue;
+      const std::uint8_t* px = &img.rgb[3 * (static_cast<std::size_t>(y) * img.width + x)];
+      ink += px[0] < 250 || px[1] < 250 || px[2] < 250;
+    }
+  return ink;
+}
+
 class FigureTest : public ::testing::Test {
 protected:
   void SetUp() override { ::unsetenv("DISPLAY"); }  // must work without an X server
@@ -35,6 +47,9 @@ protected:
     const std::size_t total = static_cast<std::size_t>(w) * h;
     EXPECT_LT(white, total * 99 / 100) << "almost blank";
     EXPECT_GT(distinct_colours(f.image), 20u);
+    // Nothing drawn reaches the image's edge: a label or legend that does is cut off (the residuals' rotated
+    // condition names were, with the demo's names).
+    EXPECT_EQ(ink_at_edge(f.image, 3), 0u) << name << ": drawn up to the edge (cut off)";
     const fs::path png = out_dir() / (name + ".png");
     f.save(png);
     const Image back = read_png(png);
@@ -162,7 +177,8 @@ std::vector<ParityPoint> parity_points(bool one_outside) {
   for (double t : {0.0, 0.5, 1.0})
     for (double s : {1600.0, 3200.0}) {
       const double meas = 1300 + 2000 * t + 0.8 * s;
-      ParityPoint p{"t" + std::to_string(t).substr(0, 3) + "h_s" + std::to_string(int(s)), t, s, meas,
+      // names as the analysis gives them (the longest of the bundled data's: "t0.5h_pre4000Pa_sh1600Pa")
+      ParityPoint p{"t" + std::to_string(t).substr(0, 3) + "h_pre4000Pa_sh" + std::to_string(int(s)) + "Pa", t, s, meas,
                     meas - 200, meas + 200, meas + 100};
       pts.push_back(p);
     }
@@ -186,6 +202,7 @@ TEST_F(FigureTest, ParityAndResiduals) {
   EXPECT_GE(r.y.max, 900.0);
   EXPECT_LE(r.y.min, -200.0);
   EXPECT_GT(count_pixels(r.image, okabe_ito()[6], 12), 60u);  // the failing condition is flagged
+  check(render_residuals(pts, {800, 600, ""}), 800, 600, "residuals_small");  // the names' margins scale with the size
   const Figure ok = render_residuals(parity_points(false));
   EXPECT_LT(count_pixels(ok.image, okabe_ito()[6], 12), 10u);  // ... and nothing is when all are inside
 }

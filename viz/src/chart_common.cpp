@@ -182,7 +182,7 @@ vtkSmartPointer<vtkChartXY> make_chart(const FigureOptions& opt, const std::stri
     vtkAxis* a = chart->GetAxis(id);
     a->SetTitle(*title);
     style_text(a->GetTitleProperties(), 26 * s, false);
-    style_text(a->GetLabelProperties(), 21 * s, false);
+    style_text(a->GetLabelProperties(), kAxisLabelPx * s, false);
     a->GetGridPen()->SetColor(225, 225, 225);
     a->GetPen()->SetWidth(static_cast<float>(2 * s));
   }

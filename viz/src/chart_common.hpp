@@ -24,6 +24,9 @@ double font_scale(const FigureOptions& opt);
 /// DejaVu Sans (Greek letters, sub/superscripts) when installed, else VTK's built-in Arial.
 void style_text(vtkTextProperty* p, double size_px, bool bold = false, Rgb colour = {0, 0, 0});
 
+/// Size of the axes' tick labels at the default figure size (make_chart), px.
+constexpr double kAxisLabelPx = 21;
+
 struct Margins {
   double left = 170, bottom = 130, right = 70, top = 100;  ///< px at the default size
 };

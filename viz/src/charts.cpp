@@ -6,6 +6,7 @@
 #include <vtkPlotPoints.h>
 #include <vtkStringArray.h>
 #include <vtkTextProperty.h>
+#include <vtkTextRenderer.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -224,12 +225,43 @@ Figure render_parity(const std::vector<ParityPoint>& pts, const FigureOptions& o
   return render_chart(chart, opt);
 }
 
+namespace {
+
+// Margins that hold the residual chart's condition names, rotated by `degrees` and right-justified at their ticks
+// k = 0 .. n-1 of an x range [-lead, n - 1 + trail]: below the axis the tallest name, left of the plot the name
+// that reaches furthest left of its tick (the first, mostly). Measured with the font and size the axis draws them
+// in (vtkTextRenderer), since a fixed margin cut the demo's names ("t0.5h_pre4000Pa_sh1600Pa") off.
+Margins margins_for_tick_names(const std::vector<std::string>& names, const FigureOptions& opt, double size_px,
+                               double degrees, double lead, double trail) {
+  const double s = font_scale(opt);
+  Margins m;
+  vtkNew<vtkTextProperty> probe;
+  style_text(probe, size_px, false);
+  probe->SetOrientation(degrees);
+  probe->SetJustificationToRight();
+  probe->SetVerticalJustificationToCentered();
+  vtkTextRenderer* text = vtkTextRenderer::GetInstance();
+  const double kGap = 16 * s;  // the axis' tick and label offset, and some white
+  const double span = static_cast<double>(names.size()) - 1 + lead + trail;
+  double height = 0, left = m.left * s;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    int box[4] = {0, 0, 0, 0};
+    if (!text || !text->GetBoundingBox(probe, names[k], box, 72)) continue;
+    height = std::max(height, static_cast<double>(box[3] - box[2]));
+    // Tick k lies at left + frac (W - left - right); its name needs `width + gap` px left of it.
+    const double frac = (static_cast<double>(k) + lead) / span, width = box[1] - box[0];
+    left = std::max(left, (width + kGap - frac * (opt.width - m.right * s)) / (1 - frac));
+  }
+  m.bottom = std::max(m.bottom, (height + 2 * kGap) / s);
+  m.left = left / s;
+  return m;
+}
+
+}  // namespace
+
 Figure render_residuals(const std::vector<ParityPoint>& pts, const FigureOptions& opt) {
   if (pts.empty()) throw std::invalid_argument("residuals: no points");
   const double s = font_scale(opt);
-  Margins m;
-  m.bottom = 230;  // room for the rotated condition names
-  auto chart = make_chart(opt, "Residuals per test condition", "", "model − measured τsh (Pa)", m);
   // Conditions in order of time then normal stress, so the x axis reads like the test matrix.
   std::vector<std::size_t> order(pts.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
@@ -237,6 +269,11 @@ Figure render_residuals(const std::vector<ParityPoint>& pts, const FigureOptions
     return std::pair(pts[a].consolidation_time_h, pts[a].sigma_sh_Pa) <
            std::pair(pts[b].consolidation_time_h, pts[b].sigma_sh_Pa);
   });
+  constexpr double kLead = 0.7, kTrail = 0.7, kNameDegrees = 60;
+  std::vector<std::string> condition_names;
+  for (const std::size_t k : order) condition_names.push_back(pts[k].condition);
+  const Margins m = margins_for_tick_names(condition_names, opt, kAxisLabelPx * s, kNameDegrees, kLead, kTrail);
+  auto chart = make_chart(opt, "Residuals per test condition", "", "model − measured τsh (Pa)", m);
   double amax = 0;
   vtkNew<vtkDoubleArray> ticks;
   vtkNew<vtkStringArray> names;
@@ -267,11 +304,11 @@ Figure render_residuals(const std::vector<ParityPoint>& pts, const FigureOptions
   }
   if (!(amax > 0)) amax = 1;
   const double r = nice_ceil(amax * 1.2);
-  fix_range(chart, vtkAxis::BOTTOM, -0.7, static_cast<double>(order.size()) - 0.3);
+  fix_range(chart, vtkAxis::BOTTOM, -kLead, static_cast<double>(order.size()) - 1 + kTrail);
   fix_range(chart, vtkAxis::LEFT, -r, r);
   vtkAxis* xa = chart->GetAxis(vtkAxis::BOTTOM);
   xa->SetCustomTickPositions(ticks, names);
-  xa->GetLabelProperties()->SetOrientation(60);
+  xa->GetLabelProperties()->SetOrientation(kNameDegrees);
   xa->GetLabelProperties()->SetJustificationToRight();
   xa->GetLabelProperties()->SetVerticalJustificationToCentered();
   xa->SetGridVisible(false);
