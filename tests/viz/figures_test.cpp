@@ -203,6 +203,12 @@ TEST_F(FigureTest, ParityAndResiduals) {
   EXPECT_LE(r.y.min, -200.0);
   EXPECT_GT(count_pixels(r.image, okabe_ito()[6], 12), 60u);  // the failing condition is flagged
   check(render_residuals(pts, {800, 600, ""}), 800, 600, "residuals_small");  // the names' margins scale with the size
+  // A title longer than the figure is wide: broken into lines at ", " or made smaller, never cut off.
+  check(render_parity(pts, {800, 600, "Model vs measurement, thesis-time-consolidation, calibrated EEPA + type C, "
+                                      "quarter cell, coarse-graining factor 7"}),
+        800, 600, "parity_long_title");
+  check(render_parity(pts, {800, 600, "Model_vs_measurement_of_thesis-time-consolidation_calibrated_EEPA_type_C_quarter_cell_factor_7"}),
+        800, 600, "parity_long_name");
   const Figure ok = render_residuals(parity_points(false));
   EXPECT_LT(count_pixels(ok.image, okabe_ito()[6], 12), 10u);  // ... and nothing is when all are inside
 }
@@ -243,6 +249,9 @@ TEST_F(FigureTest, BedShowsTheShearBand) {
   const Figure f = render_bed(p);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   check(f, 1600, 1200, "bed");
+  // The pipeline's heading for a frame, wider than the figure at the heading's size: broken at ", ", not cut off.
+  check(render_bed(p, {}, {1600, 1200, "Particle bed, thesis-yield-locus_t0h_pre4000Pa_sh400Pa_r1:shear, t = 0.341443 s"}),
+        1600, 1200, "bed_long_heading");
   EXPECT_LT(secs, 30.0);
   EXPECT_NEAR(f.colour.max, 5.0, 0.05);  // mm
   EXPECT_LT(f.colour.min, 0.01);

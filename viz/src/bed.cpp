@@ -103,8 +103,11 @@ Figure render_bed(const ParticleFrame& frame, const BedOptions& bed, const Figur
   bar->SetBarRatio(0.3);
 
   vtkNew<vtkTextActor> heading;
-  heading->SetInput((opt.title.empty() ? std::string("Particle bed") : opt.title).c_str());
   style_text(heading->GetTextProperty(), 30 * s, true);
+  // Centred at 0.42 of the width (over the bed, left of the bar): the heading fits in 0.84 of it.
+  heading->SetInput(fit_text(heading->GetTextProperty(), opt.title.empty() ? std::string("Particle bed") : opt.title,
+                             0.84 * opt.width - 20 * s)
+                        .c_str());
   heading->GetTextProperty()->SetJustificationToCentered();
   heading->GetTextProperty()->SetVerticalJustificationToTop();
   heading->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();

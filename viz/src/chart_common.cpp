@@ -18,8 +18,10 @@
 #include <vtkRenderer.h>
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
+#include <vtkTextRenderer.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
@@ -152,6 +154,45 @@ void style_text(vtkTextProperty* p, double size_px, bool bold, Rgb c) {
   p->SetColor(c.r / 255.0, c.g / 255.0, c.b / 255.0);
 }
 
+std::pair<double, double> text_extent_px(vtkTextProperty* p, const std::string& text) {
+  vtkTextRenderer* renderer = vtkTextRenderer::GetInstance();
+  int box[4] = {0, 0, 0, 0};
+  if (text.empty() || !renderer || !renderer->GetBoundingBox(p, text, box, 72)) return {0.0, 0.0};
+  return {static_cast<double>(box[1] - box[0]), static_cast<double>(box[3] - box[2])};
+}
+
+std::string fit_text(vtkTextProperty* p, const std::string& text, double max_width_px) {
+  const auto width = [&](const std::string& t) { return text_extent_px(p, t).first; };
+  // Greedy: each line takes as many ", "-separated parts as fit.
+  std::vector<std::string> parts;
+  for (std::size_t from = 0;;) {
+    const std::size_t comma = text.find(", ", from);
+    if (comma == std::string::npos) {
+      parts.push_back(text.substr(from));
+      break;
+    }
+    parts.push_back(text.substr(from, comma + 1 - from));  // keeps the comma, drops the space at the break
+    from = comma + 2;
+  }
+  std::string laid_out, line;
+  for (const std::string& part : parts) {
+    const std::string longer = line.empty() ? part : line + " " + part;
+    if (!line.empty() && width(longer) > max_width_px) {
+      laid_out += line + "\n";
+      line = part;
+    } else {
+      line = longer;
+    }
+  }
+  laid_out += line;
+  const double widest = width(laid_out);  // of a multi-line text: its widest line
+  if (widest > max_width_px) {
+    const double size = p->GetFontSize();
+    p->SetFontSize(static_cast<int>(std::max(std::floor(size * max_width_px / widest), std::ceil(0.6 * size))));
+  }
+  return laid_out;
+}
+
 void plot_area(const FigureOptions& opt, Margins m, double& w, double& h) {
   const double s = font_scale(opt);
   w = opt.width - (m.left + m.right) * s;
@@ -167,12 +208,17 @@ double nice_ceil(double v) {
 }
 
 vtkSmartPointer<vtkChartXY> make_chart(const FigureOptions& opt, const std::string& default_title,
-                                       const std::string& x_title, const std::string& y_title, Margins m) {
+                                       const std::string& x_title, const std::string& y_title, Margins& m) {
   const double s = font_scale(opt);
   auto chart = vtkSmartPointer<vtkChartXY>::New();
-  chart->SetTitle(opt.title.empty() ? default_title : opt.title);
-  style_text(chart->GetTitleProperties(), 30 * s, true);
   chart->SetLayoutStrategy(vtkChart::AXES_TO_RECT);
+  // The title is centred over the plot area: it must fit in twice the distance from that centre to the nearer
+  // edge, and its lines (drawn upwards from the plot's top) in the top margin.
+  style_text(chart->GetTitleProperties(), 30 * s, true);
+  const double centre = (m.left * s + opt.width - m.right * s) / 2, room = 2 * (std::min(centre, opt.width - centre) - 10 * s);
+  const std::string title = fit_text(chart->GetTitleProperties(), opt.title.empty() ? default_title : opt.title, room);
+  chart->SetTitle(title);
+  m.top = std::max(m.top, (text_extent_px(chart->GetTitleProperties(), title).second + 30 * s) / s);
   double w, h;
   plot_area(opt, m, w, h);
   chart->SetSize(vtkRectf(static_cast<float>(m.left * s), static_cast<float>(m.bottom * s), static_cast<float>(w),

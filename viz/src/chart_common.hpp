@@ -4,6 +4,7 @@
 #include <vtkSmartPointer.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rstdem/viz/figures.hpp"
@@ -24,15 +25,30 @@ double font_scale(const FigureOptions& opt);
 /// DejaVu Sans (Greek letters, sub/superscripts) when installed, else VTK's built-in Arial.
 void style_text(vtkTextProperty* p, double size_px, bool bold = false, Rgb colour = {0, 0, 0});
 
+/// Width and height in px of `text` drawn with `p` (its font, size and orientation; vtkTextRenderer at 72 dpi, as
+/// the figures render). {0, 0} if it cannot be measured.
+std::pair<double, double> text_extent_px(vtkTextProperty* p, const std::string& text);
+/// `text` (a heading) laid out within `max_width_px` when drawn with `p`: broken into lines after ", " where a line
+/// would be wider, then, if a line still is (one long name), the font size reduced to fit, down to 60 % of its
+/// size (a heading wider than its figure was drawn cut off at both ends). Returns the text to draw; may change
+/// p's font size.
+std::string fit_text(vtkTextProperty* p, const std::string& text, double max_width_px);
+
 /// Size of the axes' tick labels at the default figure size (make_chart), px.
 constexpr double kAxisLabelPx = 21;
 
 struct Margins {
   double left = 170, bottom = 130, right = 70, top = 100;  ///< px at the default size
 };
-/// A chart with the axes placed exactly inside `m`, titles set, grid light grey, legend on.
+/// A chart with the axes placed exactly inside `m`, titles set, grid light grey, legend on. `m` in: the margins
+/// wanted; out: those used (the top one grows for a title that needs several lines), for plot_area.
 vtkSmartPointer<vtkChartXY> make_chart(const FigureOptions& opt, const std::string& default_title,
-                                       const std::string& x_title, const std::string& y_title, Margins m = {});
+                                       const std::string& x_title, const std::string& y_title, Margins& m);
+inline vtkSmartPointer<vtkChartXY> make_chart(const FigureOptions& opt, const std::string& default_title,
+                                              const std::string& x_title, const std::string& y_title) {
+  Margins m;
+  return make_chart(opt, default_title, x_title, y_title, m);
+}
 /// Plot-area size in px for `m` (used to make axes equal-aspect).
 void plot_area(const FigureOptions& opt, Margins m, double& w_px, double& h_px);
 /// Fix an axis range (no auto-rescaling).

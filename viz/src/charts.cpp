@@ -6,7 +6,6 @@
 #include <vtkPlotPoints.h>
 #include <vtkStringArray.h>
 #include <vtkTextProperty.h>
-#include <vtkTextRenderer.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -240,16 +239,14 @@ Margins margins_for_tick_names(const std::vector<std::string>& names, const Figu
   probe->SetOrientation(degrees);
   probe->SetJustificationToRight();
   probe->SetVerticalJustificationToCentered();
-  vtkTextRenderer* text = vtkTextRenderer::GetInstance();
   const double kGap = 16 * s;  // the axis' tick and label offset, and some white
   const double span = static_cast<double>(names.size()) - 1 + lead + trail;
   double height = 0, left = m.left * s;
   for (std::size_t k = 0; k < names.size(); ++k) {
-    int box[4] = {0, 0, 0, 0};
-    if (!text || !text->GetBoundingBox(probe, names[k], box, 72)) continue;
-    height = std::max(height, static_cast<double>(box[3] - box[2]));
+    const auto [width, name_height] = text_extent_px(probe, names[k]);
+    height = std::max(height, name_height);
     // Tick k lies at left + frac (W - left - right); its name needs `width + gap` px left of it.
-    const double frac = (static_cast<double>(k) + lead) / span, width = box[1] - box[0];
+    const double frac = (static_cast<double>(k) + lead) / span;
     left = std::max(left, (width + kGap - frac * (opt.width - m.right * s)) / (1 - frac));
   }
   m.bottom = std::max(m.bottom, (height + 2 * kGap) / s);
@@ -272,7 +269,7 @@ Figure render_residuals(const std::vector<ParityPoint>& pts, const FigureOptions
   constexpr double kLead = 0.7, kTrail = 0.7, kNameDegrees = 60;
   std::vector<std::string> condition_names;
   for (const std::size_t k : order) condition_names.push_back(pts[k].condition);
-  const Margins m = margins_for_tick_names(condition_names, opt, kAxisLabelPx * s, kNameDegrees, kLead, kTrail);
+  Margins m = margins_for_tick_names(condition_names, opt, kAxisLabelPx * s, kNameDegrees, kLead, kTrail);
   auto chart = make_chart(opt, "Residuals per test condition", "", "model − measured τsh (Pa)", m);
   double amax = 0;
   vtkNew<vtkDoubleArray> ticks;
