@@ -216,9 +216,9 @@ vtkSmartPointer<vtkChartXY> make_chart(const FigureOptions& opt, const std::stri
   // edge, and its lines (drawn upwards from the plot's top) in the top margin.
   style_text(chart->GetTitleProperties(), 30 * s, true);
   const double centre = (m.left * s + opt.width - m.right * s) / 2, room = 2 * (std::min(centre, opt.width - centre) - 10 * s);
-  const std::string title = fit_text(chart->GetTitleProperties(), opt.title.empty() ? default_title : opt.title, room);
-  chart->SetTitle(title);
-  m.top = std::max(m.top, (text_extent_px(chart->GetTitleProperties(), title).second + 30 * s) / s);
+  const std::string heading = fit_text(chart->GetTitleProperties(), opt.title.empty() ? default_title : opt.title, room);
+  chart->SetTitle(heading);
+  m.top = std::max(m.top, (text_extent_px(chart->GetTitleProperties(), heading).second + 30 * s) / s);
   double w, h;
   plot_area(opt, m, w, h);
   chart->SetSize(vtkRectf(static_cast<float>(m.left * s), static_cast<float>(m.bottom * s), static_cast<float>(w),
