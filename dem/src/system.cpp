@@ -871,21 +871,47 @@ void System::rebuild_neighbours() {
   // tests are data-dependent jumps otherwise, and this loop took most of the rebuild time, which was 7 % of the
   // shear bench (bench/README.md, "Branches, prefetch and one lane block").
   std::size_t count = out_j.size();
+  // A neighbour cell is skipped when its box lies farther from i than i's largest cutoff (its radius + the
+  // largest radius + range + skin): no entry of it could be kept, so the list is the same, in the same order.
+  // With cells one reach wide (2 r_max + range + skin) a particle smaller than the largest reaches only part of
+  // its 27 cells (about 13 of them, on average, for the quarter cell's size distribution). For a particle as
+  // large as the largest (equal spheres: 21 of 27) the tests cost more than the candidates they save (the shear
+  // bench's rebuilds took 0.177 s with none and 0.184 s with them), so they are made only when i's cutoff is
+  // under 0.9 cells. The faces are taken `face_margin` closer than they are, so that a rounding of the binning
+  // cannot skip a cell wrongly.
+  const double cell_size = 1.0 / g.inv_cell, face_margin = 1e-7 * cell_size;
   for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = p.position_m[i];
     const double ri = p.radius_m[i];
     const std::int64_t idi = p.id[i];
     const int c = particle_cell[i];
     const int cx = c % g.n[0], cy = (c / g.n[0]) % g.n[1], cz = c / (g.n[0] * g.n[1]);
+    const double reach_i = ri + r_max + max_interaction_range_m + settings.skin_m;
+    const double skip_beyond2 =
+        reach_i < 0.9 * cell_size ? reach_i * reach_i * (1 + 1e-9) : std::numeric_limits<double>::infinity();
+    // [axis][offset + 1]: the distance from i to the box of the neighbour cell at that offset, along the axis
+    double gap2[3][3];
+    const int own_cell[3] = {cx, cy, cz};
+    for (int d = 0; d < 3; ++d) {
+      const double lower_face = g.lo[d] + own_cell[d] * cell_size;
+      const double below = std::max(0.0, xi[d] - lower_face - face_margin);
+      const double above = std::max(0.0, lower_face + cell_size - xi[d] - face_margin);
+      gap2[d][0] = below * below, gap2[d][1] = 0.0, gap2[d][2] = above * above;
+    }
     for (int dz = -1; dz <= 1; ++dz) {
       const int z = cz + dz;
       if (z < 0 || z >= g.n[2]) continue;
+      const double gap2_z = gap2[2][dz + 1];
+      if (gap2_z > skip_beyond2) continue;
       for (int dy = -1; dy <= 1; ++dy) {
         const int y = cy + dy;
         if (y < 0 || y >= g.n[1]) continue;
+        const double gap2_zy = gap2_z + gap2[1][dy + 1];
+        if (gap2_zy > skip_beyond2) continue;
         for (int dx = -1; dx <= 1; ++dx) {
           const int x = cx + dx;
           if (x < 0 || x >= g.n[0]) continue;
+          if (gap2_zy + gap2[0][dx + 1] > skip_beyond2) continue;
           const int cc = (z * g.n[1] + y) * g.n[0] + x;
           const std::int32_t s0 = cell_start[static_cast<std::size_t>(cc)], s1 = cell_start[static_cast<std::size_t>(cc) + 1];
           if (out_j.size() < count + static_cast<std::size_t>(s1 - s0)) {
