@@ -875,10 +875,11 @@ void System::rebuild_neighbours() {
   // largest radius + range + skin): no entry of it could be kept, so the list is the same, in the same order.
   // With cells one reach wide (2 r_max + range + skin) a particle smaller than the largest reaches only part of
   // its 27 cells (about 13 of them, on average, for the quarter cell's size distribution). For a particle as
-  // large as the largest (equal spheres: 21 of 27) the tests cost more than the candidates they save (the shear
-  // bench's rebuilds took 0.177 s with none and 0.184 s with them), so they are made only when i's cutoff is
-  // under 0.9 cells. The faces are taken `face_margin` closer than they are, so that a rounding of the binning
-  // cannot skip a cell wrongly.
+  // large as the largest (equal spheres: 21 of 27) the skipped candidates do not pay for the tests, so cells are
+  // skipped only when i's cutoff is under 0.9 cells; the gaps and the per-cell comparison remain, and cost the
+  // equal spheres of the shear bench 4 % of its rebuilds (0.178-0.179 s -> 0.185-0.187 s a run, 0.3 % of it),
+  // against 12 % of the quarter cell's whole replay saved (bench/README.md, "Quarter cell"). The faces are taken
+  // `face_margin` closer than they are, so that a rounding of the binning cannot skip a cell wrongly.
   const double cell_size = 1.0 / g.inv_cell, face_margin = 1e-7 * cell_size;
   for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = p.position_m[i];
