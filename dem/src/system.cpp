@@ -874,8 +874,9 @@ void System::rebuild_neighbours() {
   // A neighbour cell is skipped when its box lies farther from i than i's largest cutoff (its radius + the
   // largest radius + range + skin): no entry of it could be kept, so the list is the same, in the same order.
   // With cells one reach wide (2 r_max + range + skin) a particle smaller than the largest reaches only part of
-  // its 27 cells (about 13 of them, on average, for the quarter cell's size distribution). For a particle as
-  // large as the largest (equal spheres: 21 of 27) the skipped candidates do not pay for the tests, so cells are
+  // its 27 cells (about 13 of them, on average, for the quarter cell's size distribution, and 21 of 27 for a
+  // particle as large as the largest: estimates from the cell geometry for a particle anywhere in its cell, not
+  // counted). For equal spheres the skipped candidates do not pay for the tests, so cells are
   // skipped only when i's cutoff is under 0.9 cells; the gaps and the per-cell comparison remain, and cost the
   // equal spheres of the shear bench 4 % of its rebuilds (0.178-0.179 s -> 0.185-0.187 s a run, 0.3 % of it),
   // against 12 % of the quarter cell's whole replay saved (bench/README.md, "Quarter cell"). The faces are taken
