@@ -363,8 +363,38 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
     pt.condition = c;
     pt.trial = make_trial(c, cell, sc, config_path);
     pt.particles = cell.bed_particle_count();
-    for (const auto& r : cell.state.reports) {
+    // The speed check (docs/replay.md, "Particle speed check"). After the settling (free fall), a bed particle
+    // moves with the driven surfaces (bottom bars at the outer radius, the lid at its speed limit) or, when a
+    // force chain gives way, at the speed scale of the stress it carried, sqrt(sigma / rho_p) (the inertial
+    // number's); well beyond both is no rearrangement but an unstable contact (a time step too large for the
+    // smallest particles under load).
+    const dem::scenarios::CellGeometry& geo = sc.cell.geometry;
+    const dem::scenarios::ProcedureSettings& proc = sc.cell.procedure;
+    const double bottom_speed = proc.shear_velocity_m_s * (geo.mode == dem::scenarios::CellMode::annular_sector
+                                                               ? 2.0 * geo.outer_radius_m / (geo.inner_radius_m + geo.outer_radius_m)
+                                                               : 1.0);
+    const std::size_t preshear_stages = ShearCell::preshear_program(c.sigma_pre_Pa).size();
+    for (std::size_t k = 0; k < cell.state.reports.size(); ++k) {
+      const auto& r = cell.state.reports[k];
+      const auto kind = static_cast<StageKind>(r.kind);
+      // The preshear program's stages are shared by the group's points: named (and warned about) once, by the
+      // group, at the group's stress; the point's own stages at the largest stress of the condition.
+      const bool shared = k < preshear_stages;
+      const std::string run = shared ? gkey : c.test_id;
+      const double sigma_max = shared ? c.sigma_pre_Pa : std::max({c.sigma_pre_Pa, c.sigma_sh_Pa, c.consolidation_stress_Pa});
+      const double stress_speed = std::sqrt(sigma_max / sc.cell.dem.model.material.density_kg_m3);
+      const double reference_speed = std::max({bottom_speed, proc.servo_max_speed_m_s, stress_speed});
+      const double speed_limit = proc.speed_check_ratio * reference_speed;
+      const std::string w = run + ": stage " + dem::scenarios::stage_name(kind) + " (ended at t = " + num(r.end_time_s) +
+                            " s): a bed particle reached " + num(r.max_particle_speed_m_s) + " m/s, more than " +
+                            num(proc.speed_check_ratio) + " x " + num(reference_speed) +
+                            " m/s (the larger of the fastest driven surface and sqrt(sigma / rho_p) at " +
+                            num(sigma_max) + " Pa): time step too large for the smallest particles under load?";
+      if (kind != StageKind::settle && r.max_particle_speed_m_s > speed_limit &&
+          std::find(result.warnings.begin(), result.warnings.end(), w) == result.warnings.end())
+        result.warnings.push_back(w);
       if (r.kind == static_cast<int>(StageKind::preshear)) {
+        pt.max_particle_speed_preshear_m_s = r.max_particle_speed_m_s;
         pt.steady_state_reached = r.criterion_met;
         pt.bulk_density_kg_m3 = r.bulk_density_kg_m3;
         pt.lid_height_m = r.lid_height_m;
@@ -374,6 +404,7 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
       if (r.kind == static_cast<int>(StageKind::shear)) {
         pt.peak_found = r.criterion_met;
         pt.inertial_number_shear = r.inertial_number;
+        pt.max_particle_speed_shear_m_s = r.max_particle_speed_m_s;
       }
     }
     result.points.push_back(std::move(pt));
@@ -399,7 +430,8 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
     input.inputs.push_back(file.string());
     input.trials.push_back(p.trial);
   }
-  const rst::AnalysisResult analysis = rst::analyse(input, settings);
+  rst::AnalysisResult analysis = rst::analyse(input, settings);
+  for (const std::string& w : result.warnings) analysis.warnings.push_back("replay: " + w);
   result.summary = rst::summary_json(analysis);
   if (opt.write_outputs) {
     rst::write_results(opt.out_dir, analysis, input);
@@ -428,6 +460,8 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
         h5::set_attr(g, "inertial_number_preshear", p.inertial_number_preshear);
         h5::set_attr(g, "inertial_number_shear", p.inertial_number_shear);
         h5::set_attr(g, "rms_stress_error_preshear_Pa", p.rms_stress_error_preshear_Pa);
+        h5::set_attr(g, "max_particle_speed_preshear_m_s", p.max_particle_speed_preshear_m_s);
+        h5::set_attr(g, "max_particle_speed_shear_m_s", p.max_particle_speed_shear_m_s);
         h5::set_attr(g, "steady_state_reached", std::int64_t{p.steady_state_reached});
         h5::set_attr(g, "peak_found", std::int64_t{p.peak_found});
         h5::set_attr(g, "particles", static_cast<std::int64_t>(p.particles));

@@ -3,12 +3,15 @@
 // the annular sector (quarter-cell mode, here a small sector).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 
+#include "rstdem/common/h5.hpp"
 #include "rstdem/dem/scenarios/scenario_config.hpp"
 #include "scratch.hpp"
 
@@ -99,6 +102,72 @@ TEST_F(ScenarioShearCell, BranchFromCheckpointEqualsStraightRunBitwise) {
   EXPECT_EQ(straight.state.curve.sigma_Pa, branch.state.curve.sigma_Pa);
   EXPECT_EQ(straight.state.curve.lid_height_m, branch.state.curve.lid_height_m);
   EXPECT_EQ(straight.sim.system.particles.position_m, branch.sim.system.particles.position_m);
+}
+
+// Each stage reports the largest bed-particle speed at the end of any of its steps (the replay's speed check): at
+// least the largest seen at the curve samples, below the replay's warning bound in this stable set-up, and kept by
+// a checkpoint; a checkpoint written before
+// the check (10 fields a report, no report_fields attribute) still loads, with the speeds unknown (0).
+TEST_F(ScenarioShearCell, StagesReportTheLargestBedParticleSpeedThroughCheckpoints) {
+  ShearCell cell(config_->cell);
+  cell.load(presheared());
+  for (const StageReport& r : cell.state.reports) {
+    if (r.kind == static_cast<int>(StageKind::settle)) continue;
+    EXPECT_GT(r.max_particle_speed_m_s, 0.0) << stage_name(StageKind(r.kind));
+  }
+  cell.begin_program();
+  const std::size_t before = cell.state.reports.size();
+  std::map<std::string, double> sampled;  // the largest bed-particle speed at the samples, by stage
+  RunHooks hooks;
+  hooks.on_sample = [&](const std::string& stage) {
+    const Particles& p = cell.sim.system.particles;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.material[i] == 0) sampled[stage] = std::max(sampled[stage], p.velocity_m_s[i].norm());
+  };
+  // fast.ini's time step is stable for its particles: no bed particle beyond the replay's warning bound (at the
+  // preshear stress of 4000 Pa, sqrt(sigma / rho_p) is the larger speed).
+  const ProcedureSettings& pr = config_->cell.procedure;
+  const double bound = pr.speed_check_ratio * std::max({pr.shear_velocity_m_s, pr.servo_max_speed_m_s,
+                                                        std::sqrt(4000.0 / config_->cell.dem.model.material.density_kg_m3)});
+  cell.run(ShearCell::shear_point_program(1600.0, 0.0, 0.0), hooks);
+  ASSERT_GT(cell.state.reports.size(), before);
+  for (std::size_t k = before; k < cell.state.reports.size(); ++k) {
+    const StageReport& r = cell.state.reports[k];
+    const std::string name = stage_name(StageKind(r.kind));
+    ASSERT_TRUE(sampled.count(name)) << name;
+    EXPECT_GE(r.max_particle_speed_m_s, sampled[name]) << name;
+    EXPECT_GT(r.max_particle_speed_m_s, 0.0) << name;
+    EXPECT_LT(r.max_particle_speed_m_s, bound) << name;
+  }
+  const fs::path saved = tmp("speeds.h5");
+  cell.save(saved);
+  ShearCell loaded(config_->cell);
+  loaded.load(saved);
+  ASSERT_EQ(loaded.state.reports.size(), cell.state.reports.size());
+  for (std::size_t k = 0; k < cell.state.reports.size(); ++k)
+    EXPECT_EQ(loaded.state.reports[k].max_particle_speed_m_s, cell.state.reports[k].max_particle_speed_m_s) << k;
+
+  {  // the same checkpoint as the engine wrote it before the speed check
+    const rstdem::h5::Handle f = rstdem::h5::open_file(saved, true);
+    const rstdem::h5::Handle g = rstdem::h5::open_group(f, "cell");
+    const std::vector<double> rep = rstdem::h5::read_doubles(g, "reports");
+    ASSERT_EQ(rep.size(), 11 * cell.state.reports.size());
+    std::vector<double> old;
+    for (std::size_t k = 0; k < rep.size(); ++k)
+      if (k % 11 != 10) old.push_back(rep[k]);
+    ASSERT_GE(H5Ldelete(g, "reports", H5P_DEFAULT), 0);
+    ASSERT_GE(H5Adelete(g, "report_fields"), 0);
+    ASSERT_GE(H5Adelete(g, "stage_max_speed_m_s"), 0);
+    rstdem::h5::write(g, "reports", old);
+  }
+  ShearCell old_format(config_->cell);
+  old_format.load(saved);
+  ASSERT_EQ(old_format.state.reports.size(), cell.state.reports.size());
+  for (std::size_t k = 0; k < cell.state.reports.size(); ++k) {
+    EXPECT_EQ(old_format.state.reports[k].max_particle_speed_m_s, 0.0) << k;
+    EXPECT_EQ(old_format.state.reports[k].tau_Pa, cell.state.reports[k].tau_Pa) << k;
+    EXPECT_EQ(old_format.state.reports[k].inertial_number, cell.state.reports[k].inertial_number) << k;
+  }
 }
 
 // A time yield locus branches its shear points from one stored bed (pipeline replay): preshear -> load + storage
@@ -287,13 +356,19 @@ TEST(ScenarioAnnularSector, PreshearGivesPositiveTorqueStressWithParticlesInside
 
 // The shipped quarter cell: its settings load, the thesis' time step passes the stability check at build, and the
 // bed has the particle count quoted in docs/replay.md (the full locus is a benchmark, bench/README.md).
-TEST(ScenarioAnnularSector, ShippedQuarterCellBuildsWithTheThesisTimeStepAndFilteredServo) {
+// The quarter cell runs at 10 % of the Rayleigh time of its smallest particle (R = 0.35 mm at s = 7), not at the
+// thesis' 8.19e-6 s, which is unstable for those particles under load (docs/replay.md, "Particle speed check").
+TEST(ScenarioAnnularSector, ShippedQuarterCellBuildsWithTenPercentRayleighAndFilteredServo) {
   const ScenarioConfig c = load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/quarter-cell.ini", {});
   EXPECT_EQ(c.cell.procedure.servo_filter_time_s, 5e-4);
   EXPECT_EQ(c.cell.procedure.servo_max_speed_m_s, 0.2);
   ShearCell cell(c.cell);
   cell.build();
-  EXPECT_DOUBLE_EQ(cell.sim.system.settings.dt_s, 8.19e-6);
+  const Material& m = c.cell.dem.model.material;
+  const double r_min = 0.35e-3;  // half the smallest model diameter, 0.10 mm x 7
+  const double rayleigh = std::acos(-1.0) * r_min * std::sqrt(m.density_kg_m3 / m.shear_modulus_Pa) / (0.1631 * m.poisson_ratio + 0.8766);
+  EXPECT_NEAR(cell.sim.system.settings.dt_s, 0.1 * rayleigh, 1e-6 * rayleigh);
+  EXPECT_NEAR(cell.sim.system.settings.dt_s, 3.90e-6, 0.01e-6);
   EXPECT_EQ(cell.bed_particle_count(), 28800u);
 }
 

@@ -10,6 +10,7 @@
 #include <set>
 #include <nlohmann/json.hpp>
 
+#include "rstdem/dem/scenarios/shear_cell.hpp"
 #include "rstdem/pipeline/replay.hpp"
 #include "rstdem/rst_analysis/io.hpp"
 #include "scratch.hpp"
@@ -21,6 +22,10 @@ namespace {
 const std::string kConfig = std::string(RSTDEM_DATA_DIR) + "/configs/fast.ini";
 const std::vector<std::string> kSmall = {"--cell.box_length_m", "0.016", "--cell.box_width_m", "0.012", "--cell.bed_height_m", "0.010"};
 fs::path out_dir() { return rstdem::test::scratch_path("replay"); }
+struct ShearCellStages {  // the programs' lengths: settle, compress, preshear, shear back; unload, shear
+  static inline const std::size_t preshear = dem::scenarios::ShearCell::preshear_program(4000.0).size();
+  static inline const std::size_t shear_to_failure = dem::scenarios::ShearCell::shear_to_failure_program(1000.0).size();
+};
 }  // namespace
 
 TEST(ReplayYieldLocus, ThesisZeroHourLocusHasPositiveSlopeAndConsistentPreshear) {
@@ -67,6 +72,28 @@ TEST(ReplayYieldLocus, ThesisZeroHourLocusHasPositiveSlopeAndConsistentPreshear)
   const auto again = pipeline::replay(kConfig, kSmall, plan, opt);
   for (std::size_t i = 0; i < r.points.size(); ++i) EXPECT_EQ(*again.points[i].tau_sh_Pa, *r.points[i].tau_sh_Pa);
   EXPECT_LT(again.wall_time_s, 0.5 * r.wall_time_s);
+
+  // The speed check: every stage's largest bed-particle speed is kept, below the warning bound at fast.ini's time
+  // step (stable: 0.54 m/s in the preshear here, 0.71 m/s at a quarter of the step, against sqrt(sigma / rho_p) =
+  // 1.9 m/s); with a bound below any speed, each stage after the settling is named once (the group's preshear stages
+  // once for all its points), in the result and in summary.json.
+  for (const auto& p : r.points) {
+    EXPECT_GT(p.max_particle_speed_preshear_m_s, 0.0) << p.condition.test_id;
+    EXPECT_GT(p.max_particle_speed_shear_m_s, 0.0) << p.condition.test_id;
+  }
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
+  std::vector<std::string> strict = kSmall;
+  strict.insert(strict.end(), {"--procedure.speed_check_ratio", "1e-9"});
+  const auto flagged = pipeline::replay(kConfig, strict, plan, opt);
+  const std::size_t stages_after_settling = ShearCellStages::preshear - 1 + 4 * ShearCellStages::shear_to_failure;
+  ASSERT_EQ(flagged.warnings.size(), stages_after_settling);
+  for (const auto& w : flagged.warnings) EXPECT_NE(w.find("m/s, more than 1e-09 x "), std::string::npos) << w;
+  std::ifstream flagged_in(out_dir() / "summary.json");
+  const auto flagged_summary = nlohmann::json::parse(flagged_in);
+  std::size_t in_summary = 0;
+  for (const auto& w : flagged_summary.at("warnings"))
+    in_summary += w.get<std::string>().rfind("replay: ", 0) == 0;
+  EXPECT_EQ(in_summary, stages_after_settling);
 
   // `rstdem analyse` reads the replay like a measurement (same criteria passed on the command line).
   const std::string cmd = std::string(RSTDEM_BINARY) + " analyse " + (out_dir() / "curves").string() + " --out " +

@@ -16,6 +16,8 @@
 namespace rstdem::dem::scenarios {
 
 namespace {
+// Values a stage report has in a checkpoint's cell/reports (StageReport's fields in order).
+constexpr std::size_t kReportFields = 11;
 constexpr int kBarMaterial = 1;
 constexpr double kPi = std::numbers::pi;
 
@@ -282,6 +284,15 @@ std::size_t ShearCell::bed_particle_count() const {
   return sim.system.particles.size() - state.bottom_bar_ids.size() - state.lid_bar_ids.size();
 }
 
+double ShearCell::max_bed_particle_speed_m_s_() const {
+  // Bed particles only: the bars move as their plates are driven.
+  const Particles& p = sim.system.particles;
+  double speed2 = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    speed2 = std::max(speed2, p.material[i] != kBarMaterial ? p.velocity_m_s[i].squaredNorm() : 0.0);
+  return std::sqrt(speed2);
+}
+
 void ShearCell::control_() {
   System& s = sim.system;
   const bool box = config_.geometry.mode == CellMode::periodic_box;
@@ -308,6 +319,7 @@ void ShearCell::start_stage_(const Stage& st) {
   state.peak_smoothed_Pa = -std::numeric_limits<double>::infinity();
   state.peak_displacement_m = state.displacement_m;
   state.stage_error2 = 0;
+  state.stage_max_speed_m_s = 0;
   state.stage_samples = 0;
   state.storage_done_s = 0;
   state.storage_increments_done = 0;
@@ -359,6 +371,7 @@ void ShearCell::finish_stage_(const Stage& st, bool met) {
   r.bulk_density_kg_m3 = bulk_density_kg_m3();
   r.rms_stress_error_Pa = state.stage_samples ? std::sqrt(state.stage_error2 / static_cast<double>(state.stage_samples)) : 0.0;
   r.inertial_number = c.size() ? c.inertial_number.back() : 0.0;
+  r.max_particle_speed_m_s = state.stage_max_speed_m_s;
   state.reports.push_back(r);
   state.bottom_velocity_m_s = 0.0;
   ++state.stage_index;
@@ -380,6 +393,7 @@ void ShearCell::step_and_sample_(const Stage& st) {
   }
   control_();
   sim.run(1);
+  state.stage_max_speed_m_s = std::max(state.stage_max_speed_m_s, max_bed_particle_speed_m_s_());
   const double dt = s.settings.dt_s;
   state.displacement_m += state.bottom_velocity_m_s * dt;
   state.lid_z_m = s.walls[static_cast<std::size_t>(lid_wall_)].point_m.z();
@@ -619,8 +633,11 @@ void ShearCell::save(const std::filesystem::path& path) const {
     std::vector<double> rep;
     for (const StageReport& r : s.reports)
       rep.insert(rep.end(), {double(r.kind), double(r.criterion_met), r.end_time_s, r.displacement_m, r.sigma_Pa, r.tau_Pa,
-                             r.lid_height_m, r.bulk_density_kg_m3, r.rms_stress_error_Pa, r.inertial_number});
+                             r.lid_height_m, r.bulk_density_kg_m3, r.rms_stress_error_Pa, r.inertial_number,
+                             r.max_particle_speed_m_s});
     h5::write(g, "reports", rep);
+    put(g, "report_fields", std::int64_t{kReportFields});
+    put(g, "stage_max_speed_m_s", s.stage_max_speed_m_s);
   });
 }
 
@@ -654,10 +671,16 @@ void ShearCell::load(const std::filesystem::path& path) {
   c.displacement_m = h5::read_doubles(g, "curve_displacement_m"); c.lid_height_m = h5::read_doubles(g, "curve_lid_height_m");
   c.inertial_number = h5::read_doubles(g, "curve_inertial_number"); c.step = h5::read_uint8(g, "curve_step");
   const std::vector<double> rep = h5::read_doubles(g, "reports");
+  // Checkpoints written before the speed check have 10 fields a report and no speeds (0: not measured).
+  const auto fields = static_cast<std::size_t>(h5::has_attr(g, "report_fields") ? i("report_fields") : 10);
+  if (fields < 10 || fields > kReportFields)
+    throw std::runtime_error(path.string() + ": cell/report_fields: " + std::to_string(fields) + ", expected 10 to " +
+                             std::to_string(kReportFields));
+  s.stage_max_speed_m_s = h5::has_attr(g, "stage_max_speed_m_s") ? d("stage_max_speed_m_s") : 0.0;
   s.reports.clear();
-  for (std::size_t k = 0; k + 10 <= rep.size(); k += 10)
+  for (std::size_t k = 0; k + fields <= rep.size(); k += fields)
     s.reports.push_back({static_cast<std::int32_t>(rep[k]), rep[k + 1] != 0, rep[k + 2], rep[k + 3], rep[k + 4], rep[k + 5],
-                         rep[k + 6], rep[k + 7], rep[k + 8], rep[k + 9]});
+                         rep[k + 6], rep[k + 7], rep[k + 8], rep[k + 9], fields > 10 ? rep[k + 10] : 0.0});
   // Wall indices follow the construction order of build().
   floor_wall_ = 0;
   lid_wall_ = 1;

@@ -69,6 +69,8 @@ struct ReplayPoint {
   double lid_height_m = 0.0;             ///< at the end of preshear
   double inertial_number_preshear = 0.0, inertial_number_shear = 0.0;
   double rms_stress_error_preshear_Pa = 0.0;
+  /// The largest bed-particle speed in the preshear / in the shear to failure (StageReport::max_particle_speed_m_s).
+  double max_particle_speed_preshear_m_s = 0.0, max_particle_speed_shear_m_s = 0.0;
   std::size_t particles = 0;
   std::vector<std::string> failures;     ///< reduction failures (analysis)
   rst::Trial trial;                      ///< the curve, as written to curves/<test_id>.csv
@@ -77,6 +79,8 @@ struct ReplayPoint {
 struct ReplayResult {
   std::vector<ReplayPoint> points;       ///< in plan order
   nlohmann::json summary;                ///< the analysis summary (summary.json)
+  /// What the replay found suspect, also in summary.json "warnings" (prefixed "replay: "): so far the speed check.
+  std::vector<std::string> warnings;
   double wall_time_s = 0.0;              ///< of this call (resumed parts excluded)
   std::string config_path;
 };

@@ -61,6 +61,10 @@ struct ProcedureSettings {
   /// force of a coarse bed comes in spikes; the clamped servo then tracks their median, not their mean, and the
   /// mean sigma sits below the target (docs/replay.md, "Lid servo").
   double servo_filter_time_s = 0.0;
+  /// The replay warns when, after the settling, a bed particle moved faster than this times the larger of the
+  /// fastest driven surface (bottom bars at the outer radius, lid speed limit) and sqrt(sigma_max / rho_p): an
+  /// unstable contact, not a rearrangement (docs/replay.md, "Particle speed check").
+  double speed_check_ratio = 3.0;
   double settle_time_s = 0.03;           ///< gravity settling before compression (minimum)
   double settle_max_time_s = 0.3;
   double settle_speed_m_s = 0.01;        ///< settled when the rms particle speed falls below this
@@ -113,6 +117,10 @@ struct StageReport {
   bool criterion_met = false;       ///< steady state / peak / stress reached / tau ~ 0; false: stopped at a limit
   double end_time_s = 0.0, displacement_m = 0.0, sigma_Pa = 0.0, tau_Pa = 0.0, lid_height_m = 0.0;
   double bulk_density_kg_m3 = 0.0, rms_stress_error_Pa = 0.0, inertial_number = 0.0;  ///< rms of sample mean - target
+  /// The largest speed of a bed particle at the end of any step of the stage. In a quasi-static stage no particle
+  /// should move much faster than the bottom or the lid; one that does is a sign of a time step too large for the
+  /// smallest particles under load (docs/replay.md, "Particle speed check").
+  double max_particle_speed_m_s = 0.0;
 };
 
 /// Scenario state besides the System (all of it is checkpointed).
@@ -141,6 +149,7 @@ struct CellState {
   double storage_relax_until_s = 0.0;     ///< DEM time at which the current relaxation ends
   std::int64_t samples_since_peak = 0;
   double tau_pre_Pa = 0.0, sigma_pre_Pa = 0.0;  ///< steady-state window means of the last preshear
+  double stage_max_speed_m_s = 0.0;       ///< the current stage's StageReport::max_particle_speed_m_s so far
   CellCurve curve;
   std::vector<StageReport> reports;
 };
@@ -208,6 +217,7 @@ public:
 private:
   void set_law_();
   void control_();          ///< bar kinematics + lid servo for the next step
+  double max_bed_particle_speed_m_s_() const;
   void place_lid_on_bed_();
   void step_and_sample_(const Stage& st);
   bool stage_done_(const Stage& st);
