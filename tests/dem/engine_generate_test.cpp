@@ -52,13 +52,7 @@ TEST(EngineGenerate, InsertionWithoutOverlapInBoxAndSector) {
   System s;
   s.materials = {{1000.0, false}};
   PortableRng rng(4);
-  InsertionRegion ann;
-  ann.annulus = true;
-  ann.inner_radius_m = 0.02;
-  ann.outer_radius_m = 0.03;
-  ann.angle_rad = std::numbers::pi / 2;
-  ann.lo = Vec3(0, 0, 0);
-  ann.hi = Vec3(0, 0, 0.01);
+  const InsertionRegion ann = test::quarter_annulus(0.02, 0.03, 0.01);
   const SizeDistribution d{1e-3, 0.2e-3, 0.7e-3, 1.3e-3, false};
   insert_without_overlap(s, ann, sample_diameters(d, rng, 500), 0, rng);
   InsertionRegion box;

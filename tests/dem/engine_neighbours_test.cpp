@@ -78,13 +78,7 @@ TEST(NeighbourList, PolydisperseSectorListsEveryPairWithinItsCutoffOnce) {
   s.settings.skin_m = 0.1e-3;
   s.set_sector_periodicity(Vec3::Zero(), 0.0, std::numbers::pi / 2);
   PortableRng rng(12);
-  InsertionRegion ann;
-  ann.annulus = true;
-  ann.inner_radius_m = 0.015;
-  ann.outer_radius_m = 0.03;
-  ann.angle_rad = std::numbers::pi / 2;
-  ann.lo = Vec3(0, 0, 0);
-  ann.hi = Vec3(0, 0, 0.01);
+  const InsertionRegion ann = test::quarter_annulus(0.015, 0.03, 0.01);
   insert_without_overlap(s, ann, sample_diameters(kWide, rng, 1200), 0, rng);
   expect_list_is_all_pairs(s);
 }

@@ -59,6 +59,18 @@ inline double hertz_wall_force_N(const Material& m, const WallMaterial& w, doubl
 /// The floor z = 0, facing up.
 inline Wall floor_plane() { return plane(Vec3::Zero(), Vec3::UnitZ()); }
 
+/// A 90 degree annular sector about the z axis from z = 0 to `height_m` (the quarter cell's insertion shape).
+inline InsertionRegion quarter_annulus(double inner_radius_m, double outer_radius_m, double height_m) {
+  InsertionRegion a;
+  a.annulus = true;
+  a.inner_radius_m = inner_radius_m;
+  a.outer_radius_m = outer_radius_m;
+  a.angle_rad = std::numbers::pi / 2;
+  a.lo = Vec3(0, 0, 0);
+  a.hi = Vec3(0, 0, height_m);
+  return a;
+}
+
 /// One sphere (radius 1 mm unless given, soft material, restitution 0.3) released at x0 above `floor` (wall 0), with
 /// gravity: the wall tests' single-contact case, whose rest state is Hertz at the sphere's weight.
 struct OneSphere {
