@@ -106,8 +106,8 @@ TEST_F(ScenarioShearCell, BranchFromCheckpointEqualsStraightRunBitwise) {
 
 // Each stage reports the largest bed-particle speed at the end of any of its steps (the replay's speed check): at
 // least the largest seen at the curve samples, below the replay's warning bound in this stable set-up, and kept by
-// a checkpoint; a checkpoint written before
-// the check (10 fields a report, no report_fields attribute) still loads, with the speeds unknown (0).
+// a checkpoint; a checkpoint written before the check (10 fields a report, no report_fields attribute) still
+// loads, with the speeds unknown (0).
 TEST_F(ScenarioShearCell, StagesReportTheLargestBedParticleSpeedThroughCheckpoints) {
   ShearCell cell(config_->cell);
   cell.load(presheared());
@@ -354,10 +354,10 @@ TEST(ScenarioAnnularSector, PreshearGivesPositiveTorqueStressWithParticlesInside
   }
 }
 
-// The shipped quarter cell: its settings load, the thesis' time step passes the stability check at build, and the
-// bed has the particle count quoted in docs/replay.md (the full locus is a benchmark, bench/README.md).
-// The quarter cell runs at 10 % of the Rayleigh time of its smallest particle (R = 0.35 mm at s = 7), not at the
-// thesis' 8.19e-6 s, which is unstable for those particles under load (docs/replay.md, "Particle speed check").
+// The shipped quarter cell: its settings load, it builds at 10 % of the Rayleigh time of its smallest particle
+// (R = 0.35 mm at s = 7; not the thesis' 8.19e-6 s, unstable for those particles under load: docs/replay.md,
+// "Particle speed check"), and the bed has the particle count quoted in docs/replay.md (the full locus is a
+// benchmark, bench/README.md).
 TEST(ScenarioAnnularSector, ShippedQuarterCellBuildsWithTenPercentRayleighAndFilteredServo) {
   const ScenarioConfig c = load_scenario_config(std::string(RSTDEM_DATA_DIR) + "/configs/quarter-cell.ini", {});
   EXPECT_EQ(c.cell.procedure.servo_filter_time_s, 5e-4);
