@@ -103,13 +103,7 @@ TEST(EngineConservation, SectorWrappingKeepsParticlesAndAngularMomentum) {
   s.set_box_periodicity({false, false, true}, Vec3(0, 0, 0), Vec3(0, 0, h));
   s.set_sector_periodicity(Vec3::Zero(), 0.0, std::numbers::pi / 2);
   PortableRng rng(5);
-  InsertionRegion ann;
-  ann.annulus = true;
-  ann.inner_radius_m = r_in;
-  ann.outer_radius_m = r_out;
-  ann.angle_rad = std::numbers::pi / 2;
-  ann.lo = Vec3(0, 0, 0);
-  ann.hi = Vec3(0, 0, h);
+  const InsertionRegion ann = test::quarter_annulus(r_in, r_out, h);
   const SizeDistribution d{2e-3, 0.2e-3, 1.7e-3, 2.3e-3, false};
   insert_without_overlap(s, ann, sample_diameters(d, rng, 120), 0, rng);
   // Rigid spin about z plus noise: everything circulates through the periodic faces.
