@@ -385,14 +385,14 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
       const double stress_speed = std::sqrt(sigma_max / sc.cell.dem.model.material.density_kg_m3);
       const double reference_speed = std::max({bottom_speed, proc.servo_max_speed_m_s, stress_speed});
       const double speed_limit = proc.speed_check_ratio * reference_speed;
-      const std::string w = run + ": stage " + dem::scenarios::stage_name(kind) + " (ended at t = " + num(r.end_time_s) +
-                            " s): a bed particle reached " + num(r.max_particle_speed_m_s) + " m/s, more than " +
-                            num(proc.speed_check_ratio) + " x " + num(reference_speed) +
-                            " m/s (the larger of the fastest driven surface and sqrt(sigma / rho_p) at " +
-                            num(sigma_max) + " Pa): time step too large for the smallest particles under load?";
-      if (kind != StageKind::settle && r.max_particle_speed_m_s > speed_limit &&
-          std::find(result.warnings.begin(), result.warnings.end(), w) == result.warnings.end())
-        result.warnings.push_back(w);
+      if (kind != StageKind::settle && r.max_particle_speed_m_s > speed_limit) {
+        const std::string w = run + ": stage " + dem::scenarios::stage_name(kind) + " (ended at t = " + num(r.end_time_s) +
+                              " s): a bed particle reached " + num(r.max_particle_speed_m_s) + " m/s, more than " +
+                              num(proc.speed_check_ratio) + " x " + num(reference_speed) +
+                              " m/s (the larger of the fastest driven surface and sqrt(sigma / rho_p) at " +
+                              num(sigma_max) + " Pa): time step too large for the smallest particles under load?";
+        if (std::find(result.warnings.begin(), result.warnings.end(), w) == result.warnings.end()) result.warnings.push_back(w);
+      }
       if (r.kind == static_cast<int>(StageKind::preshear)) {
         pt.max_particle_speed_preshear_m_s = r.max_particle_speed_m_s;
         pt.steady_state_reached = r.criterion_met;

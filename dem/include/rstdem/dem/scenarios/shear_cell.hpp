@@ -117,9 +117,8 @@ struct StageReport {
   bool criterion_met = false;       ///< steady state / peak / stress reached / tau ~ 0; false: stopped at a limit
   double end_time_s = 0.0, displacement_m = 0.0, sigma_Pa = 0.0, tau_Pa = 0.0, lid_height_m = 0.0;
   double bulk_density_kg_m3 = 0.0, rms_stress_error_Pa = 0.0, inertial_number = 0.0;  ///< rms of sample mean - target
-  /// The largest speed of a bed particle at the end of any step of the stage. In a quasi-static stage no particle
-  /// should move much faster than the bottom or the lid; one that does is a sign of a time step too large for the
-  /// smallest particles under load (docs/replay.md, "Particle speed check").
+  /// The largest speed of a bed particle at the end of any step of the stage; the replay compares it with
+  /// ProcedureSettings::speed_check_ratio (docs/replay.md, "Particle speed check").
   double max_particle_speed_m_s = 0.0;
 };
 
