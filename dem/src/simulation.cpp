@@ -74,6 +74,7 @@ void Simulation::prepare_() {
     system.forces_valid = true;
   }
   series.n_walls = system.walls.size();
+  system.find_driven_particles();  // flags may have changed since the last run
 }
 
 void Simulation::one_step_(bool another_follows) {
@@ -90,7 +91,7 @@ void Simulation::one_step_(bool another_follows) {
   if (sample) series.sample(s);
 }
 
-void Simulation::steps_(std::int64_t steps, bool last_followed) {
+void Simulation::steps_(std::int64_t steps, bool last_followed, const std::function<void()>* between) {
   const std::int64_t sample_every = series.every_n_steps, record_every = record_every_n_steps;
   for (std::int64_t n = 0; n < steps;) {
     // With threads, the steps up to the next one that is sampled, recorded or not followed at once run in one
@@ -100,18 +101,24 @@ void Simulation::steps_(std::int64_t steps, bool last_followed) {
     for (const std::int64_t every : {sample_every, record_every})
       if (every > 0) plain = std::min(plain, (every - next % every) % every);  // steps before the next such one
     if (threads > 1 && plain >= 2) {
-      stepper_->threaded_steps(system, plain);
+      stepper_->threaded_steps(system, plain, between);  // calls `between` after its steps but its last
       n += plain;
-      continue;
+    } else {
+      one_step_(n + 1 < steps || last_followed);
+      ++n;
     }
-    one_step_(n + 1 < steps || last_followed);
-    ++n;
+    if (between && n < steps) (*between)();
   }
 }
 
 void Simulation::run(std::int64_t steps) {
   prepare_();
   steps_(steps, false);
+}
+
+void Simulation::run(std::int64_t steps, const std::function<void()>& between) {
+  prepare_();
+  steps_(steps, false, &between);
 }
 
 std::int64_t Simulation::run_until(const std::function<bool(const System&)>& done, std::int64_t max_steps,

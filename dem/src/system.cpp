@@ -301,8 +301,17 @@ struct KickDrift {
     }
     return d2;
   }
+  // The second half kick, and with drift_ahead the next step's kick_drift, except for a driven particle, whose
+  // velocity the caller sets first (kDriven).
   double operator()(std::size_t i, bool drift_ahead) const {
     kick(i);
+    return drift_ahead && !(flags[i] & kDriven) ? kick_drift(i) : 0.0;
+  }
+  // The same, and the speed at the step's end into max_speed2 (System::track_speed), driven particles excepted.
+  double tracked(std::size_t i, bool drift_ahead, double& max_speed2) const {
+    kick(i);
+    if (flags[i] & kDriven) return 0.0;
+    max_speed2 = std::max(max_speed2, v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] + v[3 * i + 2] * v[3 * i + 2]);
     return drift_ahead ? kick_drift(i) : 0.0;
   }
 };
@@ -330,9 +339,13 @@ void estimate_thread_shares(const std::vector<std::int64_t>& work, const std::ve
 void System::kick_drift() {
   const std::size_t n = particles.size();
   double max_d2 = 0.0;
-  if (particles_drifted_) {  // done in the last force loop (kick(true))
+  if (particles_drifted_) {  // done in the last force loop (kick(true)), but for the driven particles
     particles_drifted_ = false;
     max_d2 = drifted_max_displacement2_m2_;
+    const KickDrift kick_drift_one(settings, particles, position_at_build_m_);
+    for (std::int32_t i : driven_)
+      if (particles.flags[static_cast<std::size_t>(i)] & kDriven)  // a flag cleared by hand since the last search
+        max_d2 = std::max(max_d2, kick_drift_one.kick_drift(static_cast<std::size_t>(i)));
   } else {
     const KickDrift kick_drift_one(settings, particles, position_at_build_m_);
     // Per-particle updates: the same bits with any thread count (max is exact). Small systems stay serial (a
@@ -409,33 +422,48 @@ void System::clear_forces() {
 void System::kick(bool drift_ahead) {
   const std::size_t n = particles.size();
   const int T = n >= kParallelIntegrationMin ? threads : 1;
-  double max_d2 = 0.0;
-#pragma omp parallel num_threads(T) if (T > 1) reduction(max : max_d2)
+  double max_d2 = 0.0, max_v2 = 0.0;
+#pragma omp parallel num_threads(T) if (T > 1) reduction(max : max_d2, max_v2)
   {
   const auto [i0, i1] = this_thread_particles(force_scratch, n);
-  max_d2 = kick_range(i0, i1, false, drift_ahead);
+  const KickMaxima m = kick_range(i0, i1, false, drift_ahead);
+  max_d2 = m.displacement2_m2;
+  max_v2 = m.speed2_m2_s2;
   }  // omp parallel
+  max_speed2_m2_s2 = max_v2;
   if (drift_ahead) drifted_ahead(max_d2);
 }
 
-double System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed, bool drift_ahead) {
+KickMaxima System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed, bool drift_ahead) {
   const KickDrift step_one(settings, particles, position_at_build_m_);
-  double max_d2 = 0.0;
-  if (!skip_mixed) {
-    for (std::size_t i = i0; i < i1; ++i) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
-    return max_d2;
-  }
   const std::uint8_t* __restrict is_mixed = force_scratch.mixed.data();
-  for (std::size_t i = i0; i < i1; ++i)
-    if (!is_mixed[i]) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
-  return max_d2;
+  double max_d2 = 0.0, max_v2 = 0.0;  // locals: the loops keep them in registers
+  if (track_speed) {
+    for (std::size_t i = i0; i < i1; ++i)
+      if (!skip_mixed || !is_mixed[i]) max_d2 = std::max(max_d2, step_one.tracked(i, drift_ahead, max_v2));
+  } else if (!skip_mixed) {
+    for (std::size_t i = i0; i < i1; ++i) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
+  } else {
+    for (std::size_t i = i0; i < i1; ++i)
+      if (!is_mixed[i]) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
+  }
+  return {max_d2, max_v2};
 }
 
-double System::kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead) {
+KickMaxima System::kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead) {
   const KickDrift step_one(settings, particles, position_at_build_m_);
-  double max_d2 = 0.0;
-  for (; first != last; ++first) max_d2 = std::max(max_d2, step_one(static_cast<std::size_t>(*first), drift_ahead));
-  return max_d2;
+  double max_d2 = 0.0, max_v2 = 0.0;
+  for (; first != last; ++first) {
+    const auto i = static_cast<std::size_t>(*first);
+    max_d2 = std::max(max_d2, track_speed ? step_one.tracked(i, drift_ahead, max_v2) : step_one(i, drift_ahead));
+  }
+  return {max_d2, max_v2};
+}
+
+void System::find_driven_particles() {
+  driven_.clear();
+  for (std::size_t i = 0; i < particles.size(); ++i)
+    if (particles.flags[i] & kDriven) driven_.push_back(static_cast<std::int32_t>(i));
 }
 
 void System::drifted_ahead(double max_displacement2_m2) {
@@ -556,9 +584,12 @@ struct Grid {
   Vec3 lo;
   double inv_cell = 1.0;
   int n[3] = {1, 1, 1};
+  void coords(const Vec3& x, int c[3]) const {
+    for (int d = 0; d < 3; ++d) c[d] = std::clamp(static_cast<int>((x[d] - lo[d]) * inv_cell), 0, n[d] - 1);
+  }
   int cell(const Vec3& x) const {
     int c[3];
-    for (int d = 0; d < 3; ++d) c[d] = std::clamp(static_cast<int>((x[d] - lo[d]) * inv_cell), 0, n[d] - 1);
+    coords(x, c);
     return (c[2] * n[1] + c[1]) * n[0] + c[0];
   }
 };
@@ -689,13 +720,27 @@ void System::rebuild_neighbours() {
     if (periodicity.periodic[d] && periodicity.hi[d] - periodicity.lo[d] <= 2.0 * reach)
       throw std::invalid_argument("periodic length in dim " + std::to_string(d) + " must exceed twice the neighbour cutoff");
 
-  // 2. Spatial re-sort in cell order (better cache locality in the force loop).
+  // 2. Spatial re-sort in cell order (better cache locality in the force loop), z slowest, then y, then x, unless
+  // another axis makes a smaller border: the threads' chunks are index ranges, so their border is a plane across
+  // the slowest axis, of the grid's cross-section there, twice over if the axis is periodic (the chunks meet across
+  // the wrap too). A flat bed that is not periodic along x or y (the quarter shear cell, 100 x 100 x 24 mm, sector
+  // periodic) then puts y slowest: 12 % of its particles were fed by two chunks with z slowest (the bench's box,
+  // periodic in x and y, 4.5 %, keeps z); bench/README.md, "Quarter cell".
   if (resort) {
     const Grid g = make_grid(p.position_m, reach, n);
     const std::size_t ncell = static_cast<std::size_t>(g.n[0]) * static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(g.n[2]);
+    int slow = 2;
+    double smallest = 0.0;
+    for (const int d : {2, 1, 0}) {  // ties: the earlier
+      const double border = double(g.n[(d + 1) % 3]) * double(g.n[(d + 2) % 3]) * (periodicity.periodic[d] ? 2.0 : 1.0);
+      if (d == 2 || border < smallest) slow = d, smallest = border;
+    }
+    const int mid = slow == 2 ? 1 : 2, fast = slow == 0 ? 1 : 0;  // the others in the order z, y, x
     std::vector<std::int32_t> cell(n), order(n), start(ncell + 1, 0);
     for (std::size_t i = 0; i < n; ++i) {
-      cell[i] = g.cell(p.position_m[i]);
+      int c[3];
+      g.coords(p.position_m[i], c);
+      cell[i] = (c[slow] * g.n[mid] + c[mid]) * g.n[fast] + c[fast];
       ++start[static_cast<std::size_t>(cell[i]) + 1];
     }
     for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
@@ -1109,6 +1154,7 @@ void System::rebuild_neighbours() {
     wall_point_at_build_m_[w] = walls[w].point_m;
     wall_orientation_at_build_[w] = walls[w].mesh_orientation;
   }
+  if (resort) find_driven_particles();  // their indices changed
   max_displacement2_m2_ = 0.0;
   record_valid = false;
   ++rebuild_count;

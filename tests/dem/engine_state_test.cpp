@@ -189,6 +189,48 @@ TEST(EngineState, ResortMovesEveryArrayWithItsParticle) {
   EXPECT_GT(permuted, 10u) << "the re-sorts must move particles for the test to mean anything";
 }
 
+// The re-sort puts slowest the axis whose cross-section (twice over if periodic) is smallest: the threads' chunks
+// are index ranges, so their border is a plane across that axis, and across a periodic axis they meet at the wrap
+// as well. Checked on lattices inserted x-major: the first quarter of the indices lies wholly below the last quarter
+// along the expected axis (along any other, each quarter spans the whole lattice).
+TEST(EngineState, ResortSplitsAcrossTheSmallestBorder) {
+  struct Lattice {
+    int columns[3];
+    bool periodic_xy;
+    int slowest;
+  };
+  for (const Lattice& c : {Lattice{{24, 6, 3}, false, 0}, Lattice{{3, 24, 6}, false, 1}, Lattice{{6, 3, 24}, false, 2},
+                           Lattice{{10, 8, 8}, false, 0}, Lattice{{10, 8, 8}, true, 2}}) {
+    Simulation sim;
+    System& s = sim.system;
+    const Material m = soft_material(0.3, 0.5);
+    s.materials = {inertia_of(m)};
+    s.settings.dt_s = 1e-5;
+    s.settings.skin_m = 0.2e-3;
+    s.settings.gravity_m_s2 = Vec3::Zero();
+    s.settings.resort_every_rebuilds = 1;
+    const double a = 2.4e-3;
+    if (c.periodic_xy) s.set_box_periodicity({true, true, false}, Vec3::Zero(), Vec3(c.columns[0] * a, c.columns[1] * a, 1.0));
+    PortableRng rng(5);
+    for (int i = 0; i < c.columns[0]; ++i)
+      for (int j = 0; j < c.columns[1]; ++j)
+        for (int k = 0; k < c.columns[2]; ++k)
+          s.add_particle(Vec3((i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a) + 0.1e-3 * Vec3(rng.uniform(), rng.uniform(), rng.uniform()),
+                         1e-3, 0);
+    sim.use_law(m, test::wall_like(m, 0.3, 0.3), ContactOptions{});
+    sim.run(1);  // the first build re-sorts
+    const Particles& p = s.particles;
+    const std::size_t n = p.size(), q = n / 4;
+    for (int d = 0; d < 3; ++d) {
+      double first_max = -1.0, last_min = 1.0;
+      for (std::size_t i = 0; i < q; ++i) first_max = std::max(first_max, p.position_m[i][d]);
+      for (std::size_t i = n - q; i < n; ++i) last_min = std::min(last_min, p.position_m[i][d]);
+      EXPECT_EQ(first_max < last_min, d == c.slowest)
+          << c.columns[0] << " x " << c.columns[1] << " x " << c.columns[2] << (c.periodic_xy ? " periodic" : "") << ", axis " << d;
+    }
+  }
+}
+
 TEST(EngineState, ParticleLeavingTheDomainIsAnError) {
   Simulation sim;
   System& s = sim.system;

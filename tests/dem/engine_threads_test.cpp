@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -263,6 +264,92 @@ TEST_P(EngineThreads, StepsDriftedAheadGiveTheBitsOfSeparateSteps) {
   }
 }
 
+// A controller between the steps (Simulation::run(steps, between), as the shear cell's servo and bars): driven
+// particles (kDriven) whose velocity it sets from the step's contact force on them, and a wall it moves, give the
+// bits of run(1) and the controller in turn, on one thread and on two. The largest free speed it reads
+// (track_speed) is that after the step's second half kick; the driven particles are not in it.
+TEST_P(EngineThreads, ControllerBetweenStepsGivesTheBitsOfSingleSteps) {
+  const Case c = GetParam();
+  for (const int threads : {1, 2}) {
+    Simulation blocks, single;
+    std::vector<double> seen_blocks, seen_single;  // the controller's readings, step by step
+    for (Simulation* sim : {&blocks, &single}) {
+      build(*sim, c);
+      sim->series.every_n_steps = 100;
+      sim->threads = threads;
+      sim->run(kSettle);
+      System& s = sim->system;
+      for (std::size_t i = 0; i < s.particles.size(); ++i)
+        if (s.particles.id[i] % 25 == 3) s.particles.flags[i] = kFrozen | kDriven;
+      s.track_speed = true;
+      shear(*sim, c);
+    }
+    // Each driven particle moves up or down by the sum of their vertical contact forces (a servo on them), and the
+    // floor's speed follows the largest free speed: both must be read after the step and used in the next.
+    auto control = [](Simulation& sim, std::vector<double>& seen) {
+      System& s = sim.system;
+      double load_N = 0.0;
+      for (std::size_t i = 0; i < s.particles.size(); ++i)
+        if (s.particles.flags[i] & kDriven) load_N += s.particles.force_N[i].z() - s.particles.mass_kg[i] * s.settings.gravity_m_s2.z();
+      seen.push_back(load_N);
+      seen.push_back(s.max_speed2_m2_s2);
+      seen.push_back(s.walls[0].force_N.z());
+      const double v = std::clamp(0.01 - 2.0 * load_N, -0.05, 0.05);
+      for (std::size_t i = 0; i < s.particles.size(); ++i)
+        if (s.particles.flags[i] & kDriven) s.particles.velocity_m_s[i] = Vec3(0, 0, v);
+      s.walls[0].velocity_m_s.y() = 1e-2 * std::sqrt(s.max_speed2_m2_s2);
+    };
+    control(blocks, seen_blocks);
+    blocks.run(kShear, [&] { control(blocks, seen_blocks); });
+    control(blocks, seen_blocks);
+    control(single, seen_single);
+    std::vector<Vec3> start(single.system.particles.size());  // by id
+    for (std::size_t i = 0; i < start.size(); ++i)
+      start[static_cast<std::size_t>(single.system.particles.id[i])] = single.system.particles.position_m[i];
+    std::int64_t speeds_checked = 0;
+    for (std::int64_t n = 0; n < kShear; ++n) {
+      single.run(1);
+      const Particles& p = single.system.particles;
+      double free_speed2 = 0.0;
+      for (std::size_t i = 0; i < p.size(); ++i)
+        if (!(p.flags[i] & kDriven)) free_speed2 = std::max(free_speed2, p.velocity_m_s[i].squaredNorm());
+      EXPECT_DOUBLE_EQ(single.system.max_speed2_m2_s2, free_speed2) << "step " << n << ", " << threads << " threads";
+      speeds_checked += free_speed2 > 0.0;
+      control(single, seen_single);
+    }
+    EXPECT_EQ(speeds_checked, kShear);
+    EXPECT_GT(blocks.system.drifted_ahead_steps, kShear * 9 / 10) << "the steps in between drifted ahead";
+    expect_identical(blocks, single);
+    expect_same(seen_blocks, seen_single, "controller readings");
+    // the controller had something to do: loads on the driven particles, which moved them
+    double largest_load = 0.0, moved = 0.0;
+    for (std::size_t k = 0; k < seen_single.size(); k += 3) largest_load = std::max(largest_load, std::abs(seen_single[k]));
+    const Particles& p = single.system.particles;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.flags[i] & kDriven) moved = std::max(moved, std::abs(p.position_m[i].z() - start[static_cast<std::size_t>(p.id[i])].z()));
+    EXPECT_GT(largest_load, 1e-4);
+    EXPECT_GT(moved, 1e-6);
+    if (::testing::Test::HasFailure()) return;
+  }
+}
+
+// An exception from the controller ends the run at that step, also from inside the threads' region.
+TEST(EngineThreadsController, AnExceptionBetweenStepsEndsTheRun) {
+  for (const int threads : {1, 2}) {
+    Simulation sim;
+    build(sim, Case::HertzBox);
+    sim.threads = threads;
+    sim.record_every_n_steps = 0;  // one region for the whole run with threads
+    sim.run(100);
+    int calls = 0;
+    EXPECT_THROW(sim.run(200, [&] {
+      if (++calls == 40) throw std::runtime_error("controller failed");
+    }), std::runtime_error);
+    EXPECT_EQ(calls, 40) << threads << " threads";
+    EXPECT_EQ(sim.system.step, 140) << threads << " threads";
+  }
+}
+
 // The threads' shares of the work follow their measured speeds (unequal cores); any split must give the bits of one
 // thread, including very uneven ones, and the pair chunks must really follow the shares asked for.
 TEST_P(EngineThreads, UnevenThreadSharesGiveTheBitsOfOne) {
@@ -387,11 +474,11 @@ TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
     a.system.kick_drift();
     System& s = b.system;
     const std::size_t n = s.particles.size(), third = n / 3;
-    double max_d2 = s.kick_range(0, third, true, true);
-    max_d2 = std::max(max_d2, s.kick_range(third, n, true, true));
+    KickMaxima maxima = s.kick_range(0, third, true, true);
+    maxima.merge(s.kick_range(third, n, true, true));
     const std::int32_t* mixed = s.force_scratch.mixed_particles.data();
-    max_d2 = std::max(max_d2, s.kick_particles(mixed, mixed + s.force_scratch.mixed_particles.size(), true));
-    s.drifted_ahead(max_d2);
+    maxima.merge(s.kick_particles(mixed, mixed + s.force_scratch.mixed_particles.size(), true));
+    s.drifted_ahead(maxima.displacement2_m2);
     s.kick_drift();  // the walls only
     expect_same(a.system.particles.position_m, s.particles.position_m, "position");
     expect_same(a.system.particles.velocity_m_s, s.particles.velocity_m_s, "velocity");

@@ -159,9 +159,28 @@ TEST_F(ScenarioShearCell, StagesReportTheLargestBedParticleSpeedThroughCheckpoin
     ASSERT_GE(H5Adelete(g, "report_fields"), 0);
     ASSERT_GE(H5Adelete(g, "stage_max_speed_m_s"), 0);
     rstdem::h5::write(g, "reports", old);
+    // and without kDriven on the bars (checkpoints before the between-steps control)
+    const rstdem::h5::Handle pg = rstdem::h5::open_group(f, "particles");
+    std::vector<std::uint8_t> flags = rstdem::h5::read_uint8(pg, "flags");
+    std::size_t driven = 0;
+    for (std::uint8_t& fl : flags) driven += (fl & kDriven) != 0, fl &= static_cast<std::uint8_t>(~kDriven);
+    EXPECT_EQ(driven, cell.state.bottom_bar_ids.size() + cell.state.lid_bar_ids.size()) << "the bars, and only they";
+    ASSERT_GE(H5Ldelete(pg, "flags", H5P_DEFAULT), 0);
+    rstdem::h5::write(pg, "flags", flags);
   }
   ShearCell old_format(config_->cell);
   old_format.load(saved);
+  {  // the bars are driven again (their kick and drift wait for the controller), the bed is not
+    const System& s = old_format.sim.system;
+    std::size_t driven = 0;
+    for (std::size_t i = 0; i < s.particles.size(); ++i) {
+      const bool bar = s.particles.material[i] != 0;
+      EXPECT_EQ((s.particles.flags[i] & kDriven) != 0, bar) << "particle " << i;
+      driven += bar;
+    }
+    EXPECT_EQ(driven, cell.state.bottom_bar_ids.size() + cell.state.lid_bar_ids.size());
+    EXPECT_TRUE(s.track_speed);
+  }
   ASSERT_EQ(old_format.state.reports.size(), cell.state.reports.size());
   for (std::size_t k = 0; k < cell.state.reports.size(); ++k) {
     EXPECT_EQ(old_format.state.reports[k].max_particle_speed_m_s, 0.0) << k;

@@ -214,6 +214,7 @@ void ShearCell::build() {
     if (s.particles.material[i] == 0) state.bed_mass_kg += s.particles.mass_kg[i];
   state.stage_index = 0;
   state.stage_started = false;
+  mark_bars_driven_();
 }
 
 std::vector<Stage> ShearCell::preshear_program(double sigma_pre_Pa) {
@@ -284,13 +285,13 @@ std::size_t ShearCell::bed_particle_count() const {
   return sim.system.particles.size() - state.bottom_bar_ids.size() - state.lid_bar_ids.size();
 }
 
-double ShearCell::max_bed_particle_speed_m_s_() const {
-  // Bed particles only: the bars move as their plates are driven.
-  const Particles& p = sim.system.particles;
-  double speed2 = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    speed2 = std::max(speed2, p.material[i] != kBarMaterial ? p.velocity_m_s[i].squaredNorm() : 0.0);
-  return std::sqrt(speed2);
+void ShearCell::mark_bars_driven_() {
+  // The bars' velocities are set after each step's forces (control_), so their kick and drift wait for it (kDriven;
+  // checkpoints written before kDriven lack the flag). The bed's speeds (the speed check) are the others'.
+  System& s = sim.system;
+  for (const auto* ids : {&state.bottom_bar_ids, &state.lid_bar_ids})
+    for (std::int64_t id : *ids) s.particles.flags[static_cast<std::size_t>(s.index_of(id))] |= kDriven;
+  s.track_speed = true;
 }
 
 void ShearCell::control_() {
@@ -378,8 +379,19 @@ void ShearCell::finish_stage_(const Stage& st, bool met) {
   state.stage_started = false;
 }
 
-void ShearCell::step_and_sample_(const Stage& st) {
-  System& s = sim.system;
+void ShearCell::advance_block_(const Stage& st) {
+  // One call for the whole sample instead of sim.run(1) a step (two regions of the threads a step, a serial speed
+  // pass): the same bits (Simulation::run's between-steps contract; bench/README.md, "Quarter cell").
+  const std::int64_t left = steps_per(config_.procedure.sample_interval_s, sim.system.settings.dt_s) - state.block_count;
+  before_step_(st);
+  sim.run(std::max<std::int64_t>(left, 1), [&] {
+    after_step_(st);
+    before_step_(st);
+  });
+  after_step_(st);
+}
+
+void ShearCell::before_step_(const Stage& st) {
   const ProcedureSettings& pr = config_.procedure;
   if (st.kind == StageKind::settle) {
     state.lid_velocity_m_s = 0.0;
@@ -392,8 +404,13 @@ void ShearCell::step_and_sample_(const Stage& st) {
     state.lid_velocity_m_s = std::clamp(v, -pr.servo_max_speed_m_s, pr.servo_max_speed_m_s);
   }
   control_();
-  sim.run(1);
-  state.stage_max_speed_m_s = std::max(state.stage_max_speed_m_s, max_bed_particle_speed_m_s_());
+}
+
+void ShearCell::after_step_(const Stage& st) {
+  // Reads the walls, the bars and the bed's largest speed only (Simulation::run's between-steps contract).
+  System& s = sim.system;
+  const ProcedureSettings& pr = config_.procedure;
+  state.stage_max_speed_m_s = std::max(state.stage_max_speed_m_s, std::sqrt(s.max_speed2_m2_s2));
   const double dt = s.settings.dt_s;
   state.displacement_m += state.bottom_velocity_m_s * dt;
   state.lid_z_m = s.walls[static_cast<std::size_t>(lid_wall_)].point_m.z();
@@ -562,10 +579,10 @@ void ShearCell::run(const std::vector<Stage>& program, const RunHooks& hooks) {
           done = true;
         }
       } else {
-        step_and_sample_(st);
+        advance_block_(st);
       }
     } else {
-      step_and_sample_(st);
+      advance_block_(st);
       done = stage_done_(st);
     }
     if (hooks.on_sample && state.block_count == 0 && st.kind != StageKind::settle) hooks.on_sample(stage_name(st.kind));
@@ -686,6 +703,7 @@ void ShearCell::load(const std::filesystem::path& path) {
   lid_wall_ = 1;
   cylinder_walls_.clear();
   for (std::size_t k = 2; k < sim.system.walls.size(); ++k) cylinder_walls_.push_back(static_cast<int>(k));
+  mark_bars_driven_();
 }
 
 }  // namespace rstdem::dem::scenarios

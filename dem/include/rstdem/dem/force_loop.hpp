@@ -9,6 +9,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <exception>
+#include <functional>
 #include <limits>
 #include <thread>
 #include <vector>
@@ -938,9 +940,9 @@ inline void wait_for_count(std::int64_t& count, std::int64_t target) {
 // Thread tid's part of one threaded evaluation, inside a parallel region of nt threads: its chunk's pairs, its
 // unmixed particles' walls and kick, then (once every thread's pair passes are done: `pair_passes_done` reaches
 // `all_arrived`, a count that only grows) its mixed particles. Returns its largest squared displacement since the
-// build when it drifted ahead (else 0).
+// build when it drifted ahead (else 0) and its particles' largest squared speed (System::track_speed).
 template <class Law, bool kRecord>
-double threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std::size_t nt, bool kick,
+KickMaxima threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std::size_t nt, bool kick,
                        bool drift_ahead, std::int64_t& pair_passes_done, std::int64_t all_arrived) {
   using Clock = std::chrono::steady_clock;
   ForceScratch& fs = s.force_scratch;
@@ -954,7 +956,7 @@ double threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std:
     busy_ns[phase] += std::chrono::duration_cast<std::chrono::nanoseconds>(now - phase_start).count();
     phase_start = now;
   };
-  double max_d2 = 0.0;
+  KickMaxima maxima;
   pair_range<Law, kRecord, true>(s, t, fs.batches[tid], fs.pair_chunk[tid], fs.pair_chunk[hi]);
   // Arrive (the split barrier below): this thread's slots and own sums are written.
   std::atomic_ref<std::int64_t>(pair_passes_done).fetch_add(1, std::memory_order_release);
@@ -963,7 +965,7 @@ double threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std:
   // kick need no other thread, so they fill the time until the other chunks' slots are written.
   wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi], 0);
   lap(ForceScratch::kBusyWalls);
-  if (kick) max_d2 = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
+  if (kick) maxima = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
   lap(ForceScratch::kBusyKick);
   // Wait: the mixed particles need every thread's pair passes, not their walls and kicks, which touch only
   // unmixed particles. So a thread waits for the others' arrivals after its own walls and kick: a partner
@@ -976,10 +978,9 @@ double threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std:
   const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
   gather_pairs(s, m0, m1);
   mixed_walls<Law, kRecord>(s, t, m0, m1);
-  if (kick)
-    max_d2 = std::max(max_d2, s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1, drift_ahead));
+  if (kick) maxima.merge(s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1, drift_ahead));
   lap(ForceScratch::kBusyMixed);
-  return max_d2;
+  return maxima;
 }
 
 // After a threaded evaluation: the walls' reactions in contact order, as the serial loop sums them.
@@ -1035,15 +1036,18 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
   } else {
     detail::prepare_threaded(s, T);
     const bool kick = after != AfterForces::kNothing, drift_ahead = after == AfterForces::kKickDrift;
-    double max_d2 = 0.0;
+    double max_d2 = 0.0, max_v2 = 0.0;
     alignas(64) std::int64_t pair_passes_done = 0;  // threads whose pair passes are done (std::atomic_ref)
-#pragma omp parallel num_threads(T) reduction(max : max_d2)
+#pragma omp parallel num_threads(T) reduction(max : max_d2, max_v2)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
-      max_d2 = detail::threaded_forces<Law, kRecord>(s, t, tid, nt, kick, drift_ahead, pair_passes_done,
-                                                     static_cast<std::int64_t>(nt));
+      const KickMaxima m = detail::threaded_forces<Law, kRecord>(s, t, tid, nt, kick, drift_ahead, pair_passes_done,
+                                                                 static_cast<std::int64_t>(nt));
+      max_d2 = m.displacement2_m2;
+      max_v2 = m.speed2_m2_s2;
     }
+    if (kick) s.max_speed2_m2_s2 = max_v2;
     if (drift_ahead) s.drifted_ahead(max_d2);
     detail::sum_wall_reactions(s);
   }
@@ -1058,8 +1062,10 @@ void compute_forces(System& s, const LawTables<Law>& t, AfterForces after = Afte
 /// Between two steps the threads meet once (thread 0 then moves the walls and decides whether the team goes on)
 /// instead of leaving the region and forking again: libgomp's join and fork cost 7-12 us a step on the 2-vCPU VM
 /// (bench/README.md, "One region for many steps"). A rebuild ends the region (it has regions of its own).
+/// `between` (if given) runs on thread 0 after each step but the last, while the others wait, before the walls
+/// and the driven particles move (Simulation::run's between-steps call).
 template <class Law>
-void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
+void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps, const std::function<void()>* between = nullptr) {
   using Clock = std::chrono::steady_clock;
   const int T = s.threads;
   std::int64_t done = 0;
@@ -1073,17 +1079,18 @@ void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
     detail::prepare_threaded(s, T);
     struct alignas(64) Count { std::int64_t v = 0; };
     Count pair_passes_done, steps_ended, released;  // each on its own line; counts that only grow
-    struct alignas(64) Displacement { double d2 = 0.0; };
-    std::vector<Displacement> max_d2(static_cast<std::size_t>(T));
+    struct alignas(64) Maxima { KickMaxima m; };
+    std::vector<Maxima> maxima(static_cast<std::size_t>(T));
     bool go_on = true;
+    std::exception_ptr failure;
 #pragma omp parallel num_threads(T)
     {
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       const auto others = static_cast<std::int64_t>(nt) - 1;
       for (std::int64_t m = 1;; ++m) {
-        max_d2[tid].d2 = detail::threaded_forces<Law, false>(s, t, tid, nt, true, true, pair_passes_done.v,
-                                                             m * static_cast<std::int64_t>(nt));
+        maxima[tid].m = detail::threaded_forces<Law, false>(s, t, tid, nt, true, true, pair_passes_done.v,
+                                                            m * static_cast<std::int64_t>(nt));
         std::int64_t* busy_ns = &s.force_scratch.thread_busy_ns[ForceScratch::kBusyStride * tid];
         const auto wait_start = Clock::now();
         if (tid != 0) {
@@ -1094,18 +1101,28 @@ void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
         } else {
           detail::wait_for_count(steps_ended.v, m * others);
           busy_ns[ForceScratch::kBusyStepEnd] += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - wait_start).count();
-          double d2 = 0.0;
-          for (std::size_t k = 0; k < nt; ++k) d2 = std::max(d2, max_d2[k].d2);
-          s.drifted_ahead(d2);
-          // The walls' reactions of a step inside the region are read only by a servo (kick_drift): the caller's
-          // next step (one_step_) clears and sums them anew before anyone looks. So without a servo there is no
-          // serial loop over the wall contacts here while the other threads wait (bench/README.md, "One region
-          // for many steps").
-          if (any_servo) detail::sum_wall_reactions(s);
+          KickMaxima all;
+          for (std::size_t k = 0; k < nt; ++k) all.merge(maxima[k].m);
+          s.max_speed2_m2_s2 = all.speed2_m2_s2;
+          s.drifted_ahead(all.displacement2_m2);
+          // The walls' reactions of a step inside the region are read only by a servo (kick_drift) or the
+          // between-steps call: else the caller's next step (one_step_) clears and sums them anew before anyone
+          // looks, and there is no serial loop over the wall contacts here while the other threads wait
+          // (bench/README.md, "One region for many steps").
+          if (any_servo || between) detail::sum_wall_reactions(s);
           s.finish_step();
           go_on = ++done < steps;
+          if (go_on && between) {
+            // An exception cannot leave the region: it ends the team and is thrown again after it.
+            try {
+              (*between)();
+            } catch (...) {
+              failure = std::current_exception();
+              go_on = false;
+            }
+          }
           if (go_on) {
-            s.kick_drift();  // the walls (the particles drifted ahead)
+            s.kick_drift();  // the walls and the driven particles (the others drifted ahead)
             walls_moved = true;
             go_on = !s.needs_rebuild();
           } else {
@@ -1117,6 +1134,7 @@ void threaded_steps(System& s, const LawTables<Law>& t, std::int64_t steps) {
       }
     }
     s.force_scratch.force_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - team_start).count();
+    if (failure) std::rethrow_exception(failure);
   }
 }
 

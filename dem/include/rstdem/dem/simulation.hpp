@@ -57,6 +57,14 @@ public:
   void load_checkpoint(const std::filesystem::path& path);
 
   void run(std::int64_t steps);
+  /// `steps` steps with `between()` after each but the last, on one thread (with threads, the others wait at the
+  /// step's end): a controller of driven particles and walls (the shear cell's bars and lid servo) without leaving
+  /// the threads' region every step. When it is called, the particles without kDriven have already had the next
+  /// step's half kick and drift (fused into the force loop, as within run(n)), so `between` may read and set only
+  /// the walls (forces, torques, positions, velocities), the particles with kDriven (which wait for the next
+  /// kick_drift) and system.max_speed2_m2_s2 (System::track_speed). Touching only those, it gives the same bits as
+  /// run(1) and `between()` in turn.
+  void run(std::int64_t steps, const std::function<void()>& between);
   /// Runs until `done(system)` (checked every `check_every` steps) or `max_steps`; returns the steps taken.
   std::int64_t run_until(const std::function<bool(const System&)>& done, std::int64_t max_steps, std::int64_t check_every = 1);
 
@@ -73,7 +81,8 @@ private:
   struct Stepper {
     virtual ~Stepper() = default;
     virtual void forces(System& s, bool record, AfterForces after) const = 0;
-    virtual void threaded_steps(System& s, std::int64_t steps) const = 0;  ///< force_loop.hpp threaded_steps
+    /// force_loop.hpp threaded_steps
+    virtual void threaded_steps(System& s, std::int64_t steps, const std::function<void()>* between) const = 0;
     virtual double max_range(const System& s) const = 0;
     virtual std::string name() const = 0;
   };
@@ -85,7 +94,9 @@ private:
       if (record) compute_forces<Law, true>(s, tables, after);
       else compute_forces<Law, false>(s, tables, after);
     }
-    void threaded_steps(System& s, std::int64_t steps) const override { dem::threaded_steps<Law>(s, tables, steps); }
+    void threaded_steps(System& s, std::int64_t steps, const std::function<void()>* between) const override {
+      dem::threaded_steps<Law>(s, tables, steps, between);
+    }
     double max_range(const System& s) const override {
       double r_max = 0.0, range = 0.0;
       for (double r : s.particles.radius_m) r_max = std::max(r_max, r);
@@ -96,8 +107,9 @@ private:
   };
   void prepare_();
   void one_step_(bool another_follows);  ///< another_follows: the caller steps again at once, looking at nothing
-  /// `steps` steps; the last one is followed by another at once only if last_followed (see one_step_)
-  void steps_(std::int64_t steps, bool last_followed);
+  /// `steps` steps; the last one is followed by another at once only if last_followed (see one_step_); `between`
+  /// after each but the last (run(steps, between))
+  void steps_(std::int64_t steps, bool last_followed, const std::function<void()>* between = nullptr);
   std::unique_ptr<Stepper> stepper_;
 };
 

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <hdf5.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -28,6 +29,21 @@ using contact::ContactHistory;
 enum ParticleFlag : std::uint8_t {
   kHoldVx = 1, kHoldVy = 2, kHoldVz = 4, kHoldOmega = 8,
   kFrozen = kHoldVx | kHoldVy | kHoldVz | kHoldOmega,   ///< with zero velocity: does not move at all
+  /// Moved by the caller between steps (a shear cell's bars, whose velocity a controller sets after reading the
+  /// step's forces on them): the force loop leaves its half kick, drift and force reset to the next kick_drift(),
+  /// which comes after Simulation::run's between-steps call (simulation.hpp). Meant with all dofs held.
+  kDriven = 16,
+};
+
+/// The largest squared displacement since the last list build (the skin criterion) and, when
+/// System::track_speed, the largest squared speed of the particles without kDriven after the second half kick.
+struct KickMaxima {
+  double displacement2_m2 = 0.0;
+  double speed2_m2_s2 = 0.0;
+  void merge(const KickMaxima& o) {
+    displacement2_m2 = std::max(displacement2_m2, o.displacement2_m2);
+    speed2_m2_s2 = std::max(speed2_m2_s2, o.speed2_m2_s2);
+  }
 };
 
 /// What the engine needs of a particle material besides the contact law: density and whether rotation is
@@ -294,10 +310,19 @@ public:
   /// Per particle, so any split gives kick()'s bits: the threaded force loop kicks each particle as soon as its
   /// force is final (compute_forces). With drift_ahead, returns the largest squared displacement since the last
   /// build among them (else 0); once every particle is done, drifted_ahead() takes the largest of all.
-  double kick_range(std::size_t i0, std::size_t i1, bool skip_mixed = false, bool drift_ahead = false);
-  double kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead = false);
+  /// The particles with kDriven wait for kick_drift() (see kDriven).
+  KickMaxima kick_range(std::size_t i0, std::size_t i1, bool skip_mixed = false, bool drift_ahead = false);
+  KickMaxima kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead = false);
   void drifted_ahead(double max_displacement2_m2);
   void finish_step();           ///< time, step counters
+  /// Finds the particles with kDriven again (after a change of flags; Simulation::run and every rebuild call it).
+  void find_driven_particles();
+
+  /// Measure the largest speed of the particles without kDriven at the end of every step (max_speed2_m2_s2): the
+  /// shear cell's speed check, folded into the kick instead of another pass over the velocities.
+  bool track_speed = false;
+  /// With track_speed: the largest |v|^2 of the particles without kDriven after the last step's second half kick.
+  double max_speed2_m2_s2 = 0.0;
 
   // ---- diagnostics
   double kinetic_energy_J() const;          ///< translational + rotational
@@ -333,6 +358,7 @@ private:
   std::vector<Eigen::Quaterniond> wall_orientation_at_build_;  ///< mesh walls' rotation at the last build
   double max_displacement2_m2_ = std::numeric_limits<double>::infinity();
   bool particles_drifted_ = false;          ///< the last force loop did the particles' part of kick_drift
+  std::vector<std::int32_t> driven_;        ///< indices of the particles with kDriven (find_driven_particles)
   double drifted_max_displacement2_m2_ = 0.0;  ///< and found this largest squared displacement
   // scratch for rebuilds (kept to avoid re-allocation)
   struct HistoryRecord {

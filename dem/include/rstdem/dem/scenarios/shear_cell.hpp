@@ -216,9 +216,13 @@ public:
 private:
   void set_law_();
   void control_();          ///< bar kinematics + lid servo for the next step
-  double max_bed_particle_speed_m_s_() const;
+  void mark_bars_driven_();  ///< kDriven on the bars (their velocities are set between steps), the speed tracked
   void place_lid_on_bed_();
-  void step_and_sample_(const Stage& st);
+  /// The steps to the end of the current curve sample in one Simulation::run: the servo and the bars' kinematics
+  /// (before_step_) and the sampling (after_step_) between them, on one thread while the others wait.
+  void advance_block_(const Stage& st);
+  void before_step_(const Stage& st);
+  void after_step_(const Stage& st);
   bool stage_done_(const Stage& st);
   void start_stage_(const Stage& st);
   void finish_stage_(const Stage& st, bool criterion_met);
