@@ -30,8 +30,9 @@ enum ParticleFlag : std::uint8_t {
   kHoldVx = 1, kHoldVy = 2, kHoldVz = 4, kHoldOmega = 8,
   kFrozen = kHoldVx | kHoldVy | kHoldVz | kHoldOmega,   ///< with zero velocity: does not move at all
   /// Moved by the caller between steps (a shear cell's bars, whose velocity a controller sets after reading the
-  /// step's forces on them): the force loop leaves its half kick, drift and force reset to the next kick_drift(),
-  /// which comes after Simulation::run's between-steps call (simulation.hpp). Meant with all dofs held.
+  /// step's forces on them): the force loop gives it the step's second half kick but leaves the next step's half
+  /// kick, drift and force reset to the next kick_drift(), which comes after Simulation::run's between-steps call
+  /// (simulation.hpp). Meant with all dofs held.
   kDriven = 16,
 };
 
