@@ -1,5 +1,6 @@
 // Non-template parts of the DEM step: integration, wrapping, neighbour rebuilds with history carry-over.
 #include "rstdem/dem/system.hpp"
+#include "rstdem/dem/prefetch.hpp"
 
 #include <omp.h>
 
@@ -434,18 +435,18 @@ void System::kick(bool drift_ahead) {
   if (drift_ahead) drifted_ahead(max_d2);
 }
 
-KickMaxima System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed, bool drift_ahead) {
+KickMaxima System::kick_range(std::size_t i0, std::size_t i1, bool skip_late, bool drift_ahead) {
   const KickDrift step_one(settings, particles, position_at_build_m_);
-  const std::uint8_t* __restrict is_mixed = force_scratch.mixed.data();
+  const std::uint8_t* __restrict is_late = force_scratch.late.data();
   double max_d2 = 0.0, max_v2 = 0.0;  // locals: the loops keep them in registers
   if (track_speed) {
     for (std::size_t i = i0; i < i1; ++i)
-      if (!skip_mixed || !is_mixed[i]) max_d2 = std::max(max_d2, step_one.tracked(i, drift_ahead, max_v2));
-  } else if (!skip_mixed) {
+      if (!skip_late || !is_late[i]) max_d2 = std::max(max_d2, step_one.tracked(i, drift_ahead, max_v2));
+  } else if (!skip_late) {
     for (std::size_t i = i0; i < i1; ++i) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
   } else {
     for (std::size_t i = i0; i < i1; ++i)
-      if (!is_mixed[i]) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
+      if (!is_late[i]) max_d2 = std::max(max_d2, step_one(i, drift_ahead));
   }
   return {max_d2, max_v2};
 }
@@ -453,8 +454,18 @@ KickMaxima System::kick_range(std::size_t i0, std::size_t i1, bool skip_mixed, b
 KickMaxima System::kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead) {
   const KickDrift step_one(settings, particles, position_at_build_m_);
   double max_d2 = 0.0, max_v2 = 0.0;
-  for (; first != last; ++first) {
-    const auto i = static_cast<std::size_t>(*first);
+  // The listed particles are the late ones of the threaded loop, whose lines the other threads' pair passes read
+  // this step: fetched for writing a few particles ahead (prefetch.hpp).
+  constexpr std::ptrdiff_t kAhead = 8;
+  const bool prefetch = cpu_has_prefetchw();
+  for (const std::int32_t* at = first; at != last; ++at) {
+    if (prefetch && last - at > kAhead) {
+      const auto a = 3 * static_cast<std::size_t>(at[kAhead]);
+      prefetch_for_write(step_one.x + a);
+      prefetch_for_write(step_one.v + a);
+      prefetch_for_write(step_one.w + a);
+    }
+    const auto i = static_cast<std::size_t>(*at);
     max_d2 = std::max(max_d2, track_speed ? step_one.tracked(i, drift_ahead, max_v2) : step_one(i, drift_ahead));
   }
   return {max_d2, max_v2};

@@ -390,6 +390,16 @@ TEST_P(EngineThreads, UnevenThreadSharesGiveTheBitsOfOne) {
         const auto p = static_cast<std::size_t>(fs.mixed_particles[m]);
         ASSERT_TRUE(p >= fs.pair_chunk[t] && p < fs.pair_chunk[t + 1]) << "mixed particle " << p << " on thread " << t;
       }
+    // The late kicks: every mixed particle among them, each by the thread of its chunk.
+    ASSERT_EQ(fs.late_chunk.size(), 3u);
+    EXPECT_EQ(fs.late_chunk[2], fs.late_particles.size());
+    for (std::size_t t = 0; t < 2; ++t)
+      for (std::size_t m = fs.late_chunk[t]; m < fs.late_chunk[t + 1]; ++m) {
+        const auto p = static_cast<std::size_t>(fs.late_particles[m]);
+        ASSERT_TRUE(p >= fs.pair_chunk[t] && p < fs.pair_chunk[t + 1]) << "late particle " << p << " on thread " << t;
+      }
+    EXPECT_GT(fs.late_particles.size(), nm);
+    for (const std::int32_t p : fs.mixed_particles) ASSERT_TRUE(fs.late[static_cast<std::size_t>(p)]) << "mixed particle " << p;
     for (const std::int32_t p : fs.mixed_particles) {
       ASSERT_EQ(fs.own_force_N[static_cast<std::size_t>(p)], Vec3::Zero()) << "mixed particle " << p;
       ASSERT_EQ(fs.own_torque_Nm[static_cast<std::size_t>(p)], Vec3::Zero()) << "mixed particle " << p;
@@ -417,15 +427,47 @@ TEST(ThreadChunks, AParticleFedOnlyByAnotherChunkIsMixed) {
   s.pairs.j = {1};
   detail::mark_mixed(s, 2);
   EXPECT_EQ(s.force_scratch.mixed, (std::vector<std::uint8_t>{0, 0, 0, 0}));
+  EXPECT_TRUE(s.force_scratch.late_particles.empty()) << "nothing mixed, nothing waits for the barrier";
 }
 
-// Every fifth particle "mixed" (ForceScratch::mixed and the list), for the split-kick tests.
-void mark_every_fifth_mixed(System& s) {
-  s.force_scratch.mixed.assign(s.particles.size(), 0);
-  s.force_scratch.mixed_particles.clear();
+// The particles within ForceScratch::kLateReach (2) in index of a mixed one share its cache lines of position, velocity
+// and spin: they are kicked after the barrier too ("late"), each by its own chunk's thread. Particles 0-9, chunks
+// [0, 5) and [5, 10); pair (4, 8) owned in chunk 0 makes 8 mixed; pair (1, 2) stays within chunk 0.
+TEST(ThreadChunks, TheNeighboursInIndexOfAMixedParticleAreKickedLate) {
+  System s;
+  for (std::int64_t id = 0; id < 10; ++id) s.particles.id.push_back(id);
+  s.pairs.first = {0, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2};
+  s.pairs.j = {2, 8};
+  s.force_scratch.pair_chunk = {0, 5, 10};
+  detail::mark_mixed(s, 2);
+  const ForceScratch& fs = s.force_scratch;
+  EXPECT_EQ(fs.mixed_particles, (std::vector<std::int32_t>{8}));
+  EXPECT_EQ(fs.late, (std::vector<std::uint8_t>{0, 0, 0, 0, 0, 0, 1, 1, 1, 1})) << "6 to 9, the list's end included";
+  EXPECT_EQ(fs.late_particles, (std::vector<std::int32_t>{6, 7, 8, 9}));
+  EXPECT_EQ(fs.late_chunk, (std::vector<std::size_t>{0, 0, 4}));
+  // A mixed particle at a chunk's border: its neighbours below are kicked late by the other chunk's thread.
+  s.pairs.j = {2, 5};
+  detail::mark_mixed(s, 2);
+  EXPECT_EQ(fs.mixed_particles, (std::vector<std::int32_t>{5}));
+  EXPECT_EQ(fs.late_particles, (std::vector<std::int32_t>{3, 4, 5, 6, 7}));
+  EXPECT_EQ(fs.late_chunk, (std::vector<std::size_t>{0, 2, 5})) << "3 and 4 by thread 0, 5 to 7 by thread 1";
+  // The first particle mixed: no neighbours below it.
+  s.pairs.first = {0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1};
+  s.pairs.j = {0};
+  s.force_scratch.pair_chunk = {0, 5, 10};
+  detail::mark_mixed(s, 2);
+  EXPECT_EQ(fs.mixed_particles, (std::vector<std::int32_t>{0}));
+  EXPECT_EQ(fs.late_particles, (std::vector<std::int32_t>{0, 1, 2}));
+}
+
+// Every fifth particle "late" (ForceScratch::late and the list: kicked apart from the ranges), for the split-kick
+// tests.
+void mark_every_fifth_late(System& s) {
+  s.force_scratch.late.assign(s.particles.size(), 0);
+  s.force_scratch.late_particles.clear();
   for (std::size_t i = 0; i < s.particles.size(); i += 5) {
-    s.force_scratch.mixed[i] = 1;
-    s.force_scratch.mixed_particles.push_back(static_cast<std::int32_t>(i));
+    s.force_scratch.late[i] = 1;
+    s.force_scratch.late_particles.push_back(static_cast<std::int32_t>(i));
   }
 }
 
@@ -440,7 +482,7 @@ TEST(ThreadChunks, SplitHalfKicksGiveTheBitsOfKick) {
       s.particles.force_N[i] = Vec3(1e-3 * static_cast<double>(i % 7) - 2e-3, 3e-4, -1e-3 * static_cast<double>(i % 5));
       s.particles.torque_Nm[i] = Vec3(1e-9, -2e-9 * static_cast<double>(i % 3), 5e-10);
     }
-    mark_every_fifth_mixed(s);
+    mark_every_fifth_late(s);
   }
   const std::vector<Vec3> before = a.system.particles.velocity_m_s;
   a.system.kick();
@@ -448,7 +490,7 @@ TEST(ThreadChunks, SplitHalfKicksGiveTheBitsOfKick) {
   const std::size_t n = s.particles.size(), half = n / 3;
   s.kick_range(0, half, true);
   s.kick_range(half, n, true);
-  s.kick_particles(s.force_scratch.mixed_particles.data(), s.force_scratch.mixed_particles.data() + s.force_scratch.mixed_particles.size());
+  s.kick_particles(s.force_scratch.late_particles.data(), s.force_scratch.late_particles.data() + s.force_scratch.late_particles.size());
   expect_same(a.system.particles.velocity_m_s, s.particles.velocity_m_s, "velocity");
   expect_same(a.system.particles.angular_velocity_rad_s, s.particles.angular_velocity_rad_s, "angular velocity");
   std::size_t kicked = 0;
@@ -467,7 +509,7 @@ TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
       sim->run(10);  // lists built, a bed in motion
       System& s = sim->system;
       s.particles.velocity_m_s[17].x() += push_m / s.settings.dt_s;
-      mark_every_fifth_mixed(s);
+      mark_every_fifth_late(s);
     }
     const std::vector<Vec3> before = a.system.particles.position_m;
     a.system.kick();
@@ -476,8 +518,8 @@ TEST(ThreadChunks, SplitKicksDriftedAheadGiveTheBitsOfKickThenKickDrift) {
     const std::size_t n = s.particles.size(), third = n / 3;
     KickMaxima maxima = s.kick_range(0, third, true, true);
     maxima.merge(s.kick_range(third, n, true, true));
-    const std::int32_t* mixed = s.force_scratch.mixed_particles.data();
-    maxima.merge(s.kick_particles(mixed, mixed + s.force_scratch.mixed_particles.size(), true));
+    const std::int32_t* late = s.force_scratch.late_particles.data();
+    maxima.merge(s.kick_particles(late, late + s.force_scratch.late_particles.size(), true));
     s.drifted_ahead(maxima.displacement2_m2);
     s.kick_drift();  // the walls only
     expect_same(a.system.particles.position_m, s.particles.position_m, "position");

@@ -17,6 +17,7 @@
 
 #include "rstdem/dem/mesh.hpp"
 #include "rstdem/dem/pair_batch.hpp"
+#include "rstdem/dem/prefetch.hpp"
 #include "rstdem/dem/system.hpp"
 
 namespace rstdem::dem {
@@ -56,9 +57,10 @@ template <class Law>
 law_in_lanes_avx512(const typename Law::Params& p, const contact::ContactLanes& c) {
   Law::compute_batch(p, c);
 }
-/// Whether the AVX2 copies run: the CPU's answer, settable so that a test can run both copies on one machine.
+/// Whether the AVX2 copies run: the CPU's answer, settable so that a test can run both copies on one machine. The
+/// pair passes' copy also writes with PREFETCHW (PassIsa, prefetch.hpp), which every AVX2 CPU but Intel's Haswell has.
 inline bool& avx2_copies_enabled() {
-  static bool yes = __builtin_cpu_supports("avx2");
+  static bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("prfchw");
   return yes;
 }
 inline bool cpu_has_avx2() { return avx2_copies_enabled(); }
@@ -144,10 +146,14 @@ struct PassIsa {
   }
 };
 #ifdef RSTDEM_LANES_AVX2_DISPATCH
+// With "prfchw", pass 3's prefetches of the lines it writes (f[j], a mixed j's slots) are PREFETCHW: those lines were
+// read on another core last step (the gather; a neighbour's pair pass), and a plain prefetch left the store a second
+// round trip to take them exclusive (two threads: 0.7 % faster at the far placement, bench/README.md, "Lines for
+// writing").
 template <>
 struct PassIsa<true> {
   template <class Pass>
-  [[gnu::noinline, gnu::flatten, gnu::target("avx2")]] static auto run(Pass&& pass) {
+  [[gnu::noinline, gnu::flatten, gnu::target("avx2,prfchw")]] static auto run(Pass&& pass) {
     return pass();
   }
 };
@@ -633,7 +639,22 @@ inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
   Vec3* __restrict f = s.particles.force_N.data();
   Vec3* __restrict tq = s.particles.torque_Nm.data();
   const std::int32_t* __restrict mixed_particles = fs.mixed_particles.data();
+  Particles& P = s.particles;
+  const bool prefetch = cpu_has_prefetchw();
+  constexpr std::size_t kAhead = 8;
   for (std::size_t m = m0; m < m1; ++m) {
+    if (prefetch && m + kAhead < m1) {
+      // The slots the other threads wrote, and the lines this thread's kick writes (kick_particles) but the other
+      // threads' pair passes read: fetched exclusive now, once no pair pass reads them any more.
+      const auto pa = static_cast<std::size_t>(mixed_particles[m + kAhead]);
+      for (std::int32_t q = in_first[pa]; q < in_first[pa + 1]; q += 2) {
+        __builtin_prefetch(pf_j[q].data());
+        __builtin_prefetch(pt_j[q].data());
+      }
+      prefetch_for_write(P.position_m[pa].data());
+      prefetch_for_write(P.velocity_m_s[pa].data());
+      prefetch_for_write(P.angular_velocity_rad_s[pa].data());
+    }
     const auto p = static_cast<std::size_t>(mixed_particles[m]);
     Vec3 fp = f[p], tp = tq[p];
     auto add = [&](std::int32_t b, std::int32_t e) {
@@ -879,6 +900,21 @@ inline void mark_mixed(System& s, int T) {
     fs.mixed_chunk[c] = static_cast<std::size_t>(
         std::lower_bound(fs.mixed_particles.begin(), fs.mixed_particles.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) -
         fs.mixed_particles.begin());
+  // The late ones: the mixed particles and their neighbours in index, whose lines they share (ForceScratch::late).
+  fs.late.assign(n, 0);
+  constexpr std::size_t reach = ForceScratch::kLateReach;
+  for (const std::int32_t m : fs.mixed_particles) {
+    const auto p = static_cast<std::size_t>(m);
+    for (std::size_t q = p > reach ? p - reach : 0; q <= std::min(n - 1, p + reach); ++q) fs.late[q] = 1;
+  }
+  fs.late_particles.clear();
+  for (std::size_t p = 0; p < n; ++p)
+    if (fs.late[p]) fs.late_particles.push_back(static_cast<std::int32_t>(p));
+  fs.late_chunk.resize(static_cast<std::size_t>(T) + 1);
+  for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)
+    fs.late_chunk[c] = static_cast<std::size_t>(
+        std::lower_bound(fs.late_particles.begin(), fs.late_particles.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) -
+        fs.late_particles.begin());
   fs.mixed_threads = T;
 }
 
@@ -978,7 +1014,9 @@ KickMaxima threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, 
   const std::size_t m0 = fs.mixed_chunk[tid], m1 = fs.mixed_chunk[hi];
   gather_pairs(s, m0, m1);
   mixed_walls<Law, kRecord>(s, t, m0, m1);
-  if (kick) maxima.merge(s.kick_particles(fs.mixed_particles.data() + m0, fs.mixed_particles.data() + m1, drift_ahead));
+  if (kick)
+    maxima.merge(s.kick_particles(fs.late_particles.data() + fs.late_chunk[tid], fs.late_particles.data() + fs.late_chunk[hi],
+                                  drift_ahead));
   lap(ForceScratch::kBusyMixed);
   return maxima;
 }

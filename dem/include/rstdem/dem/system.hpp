@@ -207,6 +207,14 @@ struct ForceScratch {
   /// serial loop's order, so it is written directly. Valid for (generation, mixed_threads).
   std::vector<std::uint8_t> mixed;
   std::vector<std::int32_t> mixed_particles;        ///< ascending indices of the mixed particles
+  /// [p]: p is kicked after the barrier (kick_particles), not with its chunk's range (kick_range): mixed, or within
+  /// kLateReach in index of a mixed particle, so that its position, velocity and spin share a cache line with one
+  /// (24-byte Vec3s: a 64-byte line holds at most 3). The other threads' pair passes read those lines; kicked
+  /// before the barrier, the lines went to the writing core and back while they still read them (mark_mixed).
+  std::vector<std::uint8_t> late;
+  std::vector<std::int32_t> late_particles;         ///< ascending indices of the late ones
+  std::vector<std::size_t> late_chunk;              ///< thread t kicks late_particles [late_chunk[t], late_chunk[t+1])
+  static constexpr std::size_t kLateReach = 2;
   int mixed_threads = 0;
   std::vector<PairBatch> batches;                   ///< [thread]: the pair loop's batch buffer (pair_batch.hpp)
   /// Diagnostics for benchmarks (threads > 1): [kBusyStride t + k] ns thread t spent in phase k (BusyPhase) of
@@ -307,12 +315,12 @@ public:
   /// The second half kick; with drift_ahead, each particle then also gets the next step's kick_drift (half kick,
   /// drift, F = m g, T = 0) at once, while its lines are in cache, and the next kick_drift() moves the walls only.
   void kick(bool drift_ahead = false);
-  /// kick() of particles [i0, i1) only (with skip_mixed, of those not ForceScratch::mixed), or of the listed ones.
+  /// kick() of particles [i0, i1) only (with skip_late, of those not ForceScratch::late), or of the listed ones.
   /// Per particle, so any split gives kick()'s bits: the threaded force loop kicks each particle as soon as its
   /// force is final (compute_forces). With drift_ahead, returns the largest squared displacement since the last
   /// build among them (else 0); once every particle is done, drifted_ahead() takes the largest of all.
   /// The particles with kDriven wait for kick_drift() (see kDriven).
-  KickMaxima kick_range(std::size_t i0, std::size_t i1, bool skip_mixed = false, bool drift_ahead = false);
+  KickMaxima kick_range(std::size_t i0, std::size_t i1, bool skip_late = false, bool drift_ahead = false);
   KickMaxima kick_particles(const std::int32_t* first, const std::int32_t* last, bool drift_ahead = false);
   void drifted_ahead(double max_displacement2_m2);
   void finish_step();           ///< time, step counters
