@@ -115,9 +115,11 @@ ShearBoxPhase timed(Simulation& sim, std::int64_t steps) {
   ph.rebuild_time_s = 1e-9 * static_cast<double>(sim.system.rebuild_wall_time_ns - t0);
   ph.mean_neighbours = static_cast<double>(sim.system.pairs.size()) / static_cast<double>(sim.system.particles.size());
   ph.coordination_number = sim.system.coordination_number();
-  if (sim.threads > 1)
-    ph.mixed_fraction = static_cast<double>(sim.system.force_scratch.mixed_particles.size()) /
-                        static_cast<double>(sim.system.particles.size());
+  if (sim.threads > 1) {
+    const double n = static_cast<double>(sim.system.particles.size());
+    ph.mixed_fraction = static_cast<double>(sim.system.force_scratch.mixed_particles.size()) / n;
+    ph.late_fraction = static_cast<double>(sim.system.force_scratch.late_particles.size()) / n;
+  }
   ph.kinetic_energy_J = sim.system.kinetic_energy_J();
   ph.force_time_s = 1e-9 * static_cast<double>(sim.system.force_scratch.force_ns - f0);
   ph.rebuild_parallel_time_s = 1e-9 * static_cast<double>(sim.system.rebuild_parallel_ns - rp0);

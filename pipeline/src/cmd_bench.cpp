@@ -51,7 +51,9 @@ int cmd_bench(int argc, char** argv) {
                 p.particle_steps_per_s * p.wall_time_s / std::max(p.cpu_time_s, 1e-9), static_cast<long long>(p.rebuilds),
                 p.rebuild_time_s, p.mean_neighbours, p.coordination_number, p.kinetic_energy_J);
     if (p.mixed_fraction > 0.0)
-      std::printf("threads, phase %s: %.1f %% of the particles mixed (summed through the thread slots)\n", name, 100.0 * p.mixed_fraction);
+      std::printf("threads, phase %s: %.1f %% of the particles mixed (summed through the thread slots), %.1f %% kicked "
+                  "after the barrier (the mixed ones and their neighbours in index)\n",
+                  name, 100.0 * p.mixed_fraction, 100.0 * p.late_fraction);
     // Where the time goes: forces (busy per thread, the rest waiting or serial), rebuilds, and the rest
     // (integration, walls, sampling).
     std::printf("time, phase %s: forces and second half kick %.3f s, rebuilds %.3f s (%.3f s of it in parallel regions), other %.3f s\n",

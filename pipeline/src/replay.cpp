@@ -354,12 +354,17 @@ ReplayResult replay(const std::string& config_path, const std::vector<std::strin
     resume_or_start(cell, branch, start);
     const auto program = ShearCell::shear_to_failure_program(c.sigma_sh_Pa);
     progress.label = c.test_id;
+    ReplayPoint pt;
     if (cell.state.stage_index < static_cast<int>(program.size())) {
       run_with_hooks(cell, program, branch, c.test_id);
       cell.save(branch);
+      const dem::ForceScratch& fs = cell.sim.system.force_scratch;
+      if (cell.sim.threads > 1 && fs.mixed_threads == cell.sim.threads) {
+        const double n = static_cast<double>(cell.sim.system.particles.size());
+        pt.mixed_fraction = static_cast<double>(fs.mixed_particles.size()) / n;
+        pt.late_fraction = static_cast<double>(fs.late_particles.size()) / n;
+      }
     }
-
-    ReplayPoint pt;
     pt.condition = c;
     pt.trial = make_trial(c, cell, sc, config_path);
     pt.particles = cell.bed_particle_count();

@@ -223,3 +223,33 @@ TEST(ReplayPlan, LoadTestsCarriesMoistureFromExports) {
   EXPECT_FALSE(plan.conditions[1].moisture_wt_pct.has_value());
   fs::remove_all(dir);
 }
+
+// The replay on two threads: the same curve, bit for bit, as on one (docs/dem-engine.md, "Determinism and threads"),
+// the threads' diagnostics set only when the branch ran threaded in this call.
+TEST(ReplayYieldLocus, TwoThreadsGiveTheCurveOfOne) {
+  const auto plan = pipeline::read_plan(std::string(RSTDEM_DATA_DIR) + "/plans/thesis-one-point.ini");
+  ASSERT_EQ(plan.conditions.size(), 1u);
+  std::vector<pipeline::ReplayResult> runs;
+  for (const char* threads : {"1", "2"}) {
+    const fs::path dir = rstdem::test::scratch_path(std::string("replay-threads-") + threads);
+    fs::remove_all(dir);
+    pipeline::ReplayOptions opt;
+    opt.out_dir = dir;
+    std::vector<std::string> overrides = kSmall;
+    overrides.insert(overrides.end(), {"--simulation.threads", threads});
+    runs.push_back(pipeline::replay(kConfig, overrides, plan, opt));
+    ASSERT_EQ(runs.back().points.size(), 1u);
+  }
+  const pipeline::ReplayPoint &one = runs[0].points[0], &two = runs[1].points[0];
+  ASSERT_FALSE(one.trial.curve.tau_Pa.empty());
+  EXPECT_EQ(one.trial.curve.tau_Pa, two.trial.curve.tau_Pa);
+  EXPECT_EQ(one.trial.curve.sigma_Pa, two.trial.curve.sigma_Pa);
+  EXPECT_EQ(one.trial.curve.lid_height_m, two.trial.curve.lid_height_m);
+  EXPECT_EQ(*one.tau_sh_Pa, *two.tau_sh_Pa);
+  EXPECT_EQ(one.max_particle_speed_shear_m_s, two.max_particle_speed_shear_m_s);
+  EXPECT_EQ(one.mixed_fraction, 0.0);
+  EXPECT_EQ(one.late_fraction, 0.0);
+  EXPECT_GT(two.mixed_fraction, 0.0);
+  EXPECT_GT(two.late_fraction, two.mixed_fraction) << "the mixed particles' neighbours in index are kicked late too";
+  EXPECT_LT(two.late_fraction, 1.0);
+}

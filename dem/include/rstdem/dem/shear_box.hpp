@@ -30,6 +30,7 @@ struct ShearBoxPhase {
   double kinetic_energy_J = 0.0;
   double cpu_time_s = 0.0;             ///< process CPU time (less sensitive to other load than wall time)
   double mixed_fraction = 0.0;         ///< threads > 1: share of particles summed through the slots (force_loop.hpp)
+  double late_fraction = 0.0;          ///< threads > 1: share of particles kicked after the barrier (ForceScratch::late)
   double force_time_s = 0.0;           ///< wall-clock time in the force evaluations
   double rebuild_parallel_time_s = 0.0;  ///< threads > 1: the rebuilds' time in parallel regions
   /// threads > 1: [3 t + k] thread t's busy time in the pair passes (k = 0), the gather (1), the walls (2)

@@ -72,6 +72,10 @@ struct ReplayPoint {
   /// The largest bed-particle speed in the preshear / in the shear to failure (StageReport::max_particle_speed_m_s).
   double max_particle_speed_preshear_m_s = 0.0, max_particle_speed_shear_m_s = 0.0;
   std::size_t particles = 0;
+  /// With threads, when the branch ran in this call: the shares of all particles (bed and bars) mixed (summed
+  /// through the thread slots) and kicked after the barrier, for the branch's last neighbour list (docs/dem-engine.md,
+  /// "Determinism and threads"); 0 otherwise. Not in summary.json: the results do not depend on the thread count.
+  double mixed_fraction = 0.0, late_fraction = 0.0;
   std::vector<std::string> failures;     ///< reduction failures (analysis)
   rst::Trial trial;                      ///< the curve, as written to curves/<test_id>.csv
 };
