@@ -869,6 +869,18 @@ inline void make_wall_chunks(System& s, int T) {
         std::lower_bound(owner.begin(), owner.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) - owner.begin());
 }
 
+// The ascending indices p with flag[p] set, and where each pair chunk's part of them begins (chunk[c], T + 1 entries).
+inline void flagged_by_chunk(const std::vector<std::uint8_t>& flag, const std::vector<std::size_t>& pair_chunk, int T,
+                             std::vector<std::int32_t>& list, std::vector<std::size_t>& chunk) {
+  list.clear();
+  for (std::size_t p = 0; p < flag.size(); ++p)
+    if (flag[p]) list.push_back(static_cast<std::int32_t>(p));
+  chunk.resize(static_cast<std::size_t>(T) + 1);
+  for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)
+    chunk[c] = static_cast<std::size_t>(
+        std::lower_bound(list.begin(), list.end(), static_cast<std::int32_t>(pair_chunk[c])) - list.begin());
+}
+
 // ForceScratch::mixed for the current chunks: a particle is mixed when anything but its own chunk's pairs contribute
 // to it (its own chunk counts even without own entries: that thread adds its walls and kicks it). O(pairs), once
 // per list and thread count.
@@ -887,19 +899,12 @@ inline void mark_mixed(System& s, int T) {
       mixed[j] |= static_cast<std::uint8_t>((j < lo) | (j >= hi));
     }
   }
-  fs.mixed_particles.clear();
-  for (std::size_t p = 0; p < n; ++p)
-    if (fs.mixed[p]) fs.mixed_particles.push_back(static_cast<std::int32_t>(p));
   // Each by the thread of its own pair chunk, which kicks the unmixed particles around it: their x, v, w, f and tq
   // share cache lines (in the bench about 400 of 480 mixed particles have an unmixed neighbour in index). Split by
   // the shares instead, a third of them went to the other thread, and those lines crossed cores twice a step
   // (2 threads: 0.2-0.7 % slower, bench/README.md, "Near and far"). That nearly all sit on one side of a border (the half list's j mostly
   // lies above i) the shares absorb: chunk_busy_ns counts this phase.
-  fs.mixed_chunk.resize(static_cast<std::size_t>(T) + 1);
-  for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)
-    fs.mixed_chunk[c] = static_cast<std::size_t>(
-        std::lower_bound(fs.mixed_particles.begin(), fs.mixed_particles.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) -
-        fs.mixed_particles.begin());
+  flagged_by_chunk(fs.mixed, fs.pair_chunk, T, fs.mixed_particles, fs.mixed_chunk);
   // The late ones: the mixed particles and their neighbours in index, whose lines they share (ForceScratch::late).
   fs.late.assign(n, 0);
   constexpr std::size_t reach = ForceScratch::kLateReach;
@@ -907,14 +912,7 @@ inline void mark_mixed(System& s, int T) {
     const auto p = static_cast<std::size_t>(m);
     for (std::size_t q = p > reach ? p - reach : 0; q <= std::min(n - 1, p + reach); ++q) fs.late[q] = 1;
   }
-  fs.late_particles.clear();
-  for (std::size_t p = 0; p < n; ++p)
-    if (fs.late[p]) fs.late_particles.push_back(static_cast<std::int32_t>(p));
-  fs.late_chunk.resize(static_cast<std::size_t>(T) + 1);
-  for (std::size_t c = 0; c <= static_cast<std::size_t>(T); ++c)
-    fs.late_chunk[c] = static_cast<std::size_t>(
-        std::lower_bound(fs.late_particles.begin(), fs.late_particles.end(), static_cast<std::int32_t>(fs.pair_chunk[c])) -
-        fs.late_particles.begin());
+  flagged_by_chunk(fs.late, fs.pair_chunk, T, fs.late_particles, fs.late_chunk);
   fs.mixed_threads = T;
 }
 
@@ -975,7 +973,7 @@ inline void wait_for_count(std::int64_t& count, std::int64_t target) {
 
 // Thread tid's part of one threaded evaluation, inside a parallel region of nt threads: its chunk's pairs, its
 // unmixed particles' walls and kick, then (once every thread's pair passes are done: `pair_passes_done` reaches
-// `all_arrived`, a count that only grows) its mixed particles. Returns its largest squared displacement since the
+// `all_arrived`, a count that only grows) its mixed particles, and the kick of its late ones. Returns its largest squared displacement since the
 // build when it drifted ahead (else 0) and its particles' largest squared speed (System::track_speed).
 template <class Law, bool kRecord>
 KickMaxima threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, std::size_t nt, bool kick,
@@ -998,7 +996,8 @@ KickMaxima threaded_forces(System& s, const LawTables<Law>& t, std::size_t tid, 
   std::atomic_ref<std::int64_t>(pair_passes_done).fetch_add(1, std::memory_order_release);
   lap(ForceScratch::kBusyPairs);
   // An unmixed particle's pairs are all this chunk's: its walls (after its pairs, the serial order) and its
-  // kick need no other thread, so they fill the time until the other chunks' slots are written.
+  // kick need no other thread, so they fill the time until the other chunks' slots are written (the kick of those
+  // sharing lines with a mixed particle waits for the barrier: ForceScratch::late).
   wall_range<Law, kRecord, true>(s, t, fs.wall_chunk[tid], fs.wall_chunk[hi], 0);
   lap(ForceScratch::kBusyWalls);
   if (kick) maxima = s.kick_range(fs.pair_chunk[tid], fs.pair_chunk[hi], true, drift_ahead);
