@@ -17,7 +17,6 @@
 
 #include "rstdem/dem/mesh.hpp"
 #include "rstdem/dem/pair_batch.hpp"
-#include "rstdem/dem/prefetch.hpp"
 #include "rstdem/dem/system.hpp"
 
 namespace rstdem::dem {
@@ -639,21 +638,18 @@ inline void gather_pairs(System& s, std::size_t m0, std::size_t m1) {
   Vec3* __restrict f = s.particles.force_N.data();
   Vec3* __restrict tq = s.particles.torque_Nm.data();
   const std::int32_t* __restrict mixed_particles = fs.mixed_particles.data();
-  Particles& P = s.particles;
-  const bool prefetch = cpu_has_prefetchw();
   constexpr std::size_t kAhead = 8;
+  // Every line of a slot range [b, e), which the other threads wrote this step.
+  const auto prefetch_slots = [](const Vec3* b, const Vec3* e) {
+    for (const char* line = reinterpret_cast<const char*>(b); line < reinterpret_cast<const char*>(e); line += 64)
+      __builtin_prefetch(line);
+    if (b != e) __builtin_prefetch(reinterpret_cast<const char*>(e) - 1);  // the last line, when b is not aligned
+  };
   for (std::size_t m = m0; m < m1; ++m) {
-    if (prefetch && m + kAhead < m1) {
-      // The slots the other threads wrote, and the lines this thread's kick writes (kick_particles) but the other
-      // threads' pair passes read: fetched exclusive now, once no pair pass reads them any more.
+    if (m + kAhead < m1) {
       const auto pa = static_cast<std::size_t>(mixed_particles[m + kAhead]);
-      for (std::int32_t q = in_first[pa]; q < in_first[pa + 1]; q += 2) {
-        __builtin_prefetch(pf_j[q].data());
-        __builtin_prefetch(pt_j[q].data());
-      }
-      prefetch_for_write(P.position_m[pa].data());
-      prefetch_for_write(P.velocity_m_s[pa].data());
-      prefetch_for_write(P.angular_velocity_rad_s[pa].data());
+      prefetch_slots(pf_j + in_first[pa], pf_j + in_first[pa + 1]);
+      prefetch_slots(pt_j + in_first[pa], pt_j + in_first[pa + 1]);
     }
     const auto p = static_cast<std::size_t>(mixed_particles[m]);
     Vec3 fp = f[p], tp = tq[p];
