@@ -1,10 +1,15 @@
 #!/usr/bin/env bash
 # How far a fit can trust a diagnosis cell (issue 35): for each config, the seed scatter of tau at its base
 # parameters, the share of settled replays over a Latin-hypercube sample of the default free ranges, and the wall
-# time per evaluation (one 3-point locus). docs/validation.md records what it printed.
+# time per evaluation (one locus at every sigma_sh of the thesis plans: 400 / 800 / 1600 / 3200 Pa after 4 kPa).
+# A replay that does not settle within the config's travel limit is replayed with the limit times SETTLE_FACTOR,
+# as calibrate and diagnose do (--settle-travel-factor; the stage ends on travel, so that is the same run
+# continued). docs/validation.md records what it printed.
 # Usage: bench/diagnosis.sh [SEEDS] [LHS_POINTS] [OUT_DIR] [CONFIG...]
-#   defaults: 5 seeds, 8 points, out/diagnosis-bench, data/configs/tiny.ini data/liggghts/model.ini
-# Environment: RSTDEM (the binary; default build/pipeline/rstdem).
+#   defaults: 5 seeds, 8 points, out/diagnosis-bench, data/configs/trusted.ini, tiny.ini, fast.ini,
+#   data/liggghts/model.ini
+# Environment: RSTDEM (the binary; default build/pipeline/rstdem), THREADS (engine threads per replay, default 2),
+# SETTLE_FACTOR (default 3).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 seeds=${1:-5}
@@ -12,48 +17,83 @@ points=${2:-8}
 out=$(realpath -m "${3:-$repo/out/diagnosis-bench}")
 shift $(( $# < 3 ? $# : 3 ))
 configs=("$@")
-[ ${#configs[@]} -gt 0 ] || configs=("$repo/data/configs/tiny.ini" "$repo/data/liggghts/model.ini")
+[ ${#configs[@]} -gt 0 ] || configs=("$repo/data/configs/trusted.ini" "$repo/data/configs/tiny.ini" "$repo/data/configs/fast.ini" "$repo/data/liggghts/model.ini")
 rstdem=${RSTDEM:-$repo/build/pipeline/rstdem}
+threads=${THREADS:-2}
+factor=${SETTLE_FACTOR:-3}
 mkdir -p "$out"
 plan=$out/plan.ini
-printf '[plan]\nname = bench\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 800 1600 3200\n' > "$plan"
+printf '[plan]\nname = bench\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 400 800 1600 3200\n' > "$plan"
 
-# tau_sh per sigma_sh (ascending) and whether the preshear settled, from a replay's qc.csv and summary.json
+# tau_sh per sigma_sh (ascending; "nan" where the point has none) and whether the preshear settled, from a
+# replay's points.csv and qc.csv
 read_replay() {
   python3 - "$1" <<'EOF'
-import csv, json, sys
+import csv, sys
 d = sys.argv[1]
-rows = sorted(csv.DictReader(open(d + "/points.csv")), key=lambda r: float(r["sigma_sh_Pa"]))
 qc = list(csv.DictReader(open(d + "/qc.csv")))
+tau = {float(r["sigma_sh_Pa"]): r["tau_sh_Pa"] for r in csv.DictReader(open(d + "/points.csv"))}
+levels = sorted(float(r["sigma_sh_Pa"]) for r in qc)
 steady = all("preshear did not reach steady state" not in (r.get("reason") or "") for r in qc)
-print(" ".join(r["tau_sh_Pa"] for r in rows) if rows else "-", "settled" if steady and rows else "unsettled")
+vals = [min(tau.items(), key=lambda kv: abs(kv[0] - s))[1] if tau and min(abs(k - s) for k in tau) < 0.05 * s else "nan" for s in levels]
+print(" ".join(vals) if qc else "-", "settled" if steady and tau else "unsettled")
 EOF
+}
+
+# the config's preshear travel limit [m] (following based_on; the engine default 0.03 m when no file sets it)
+travel_limit() {
+  python3 - "$1" <<'EOF'
+import configparser, os, sys
+def limit(path):
+    cp = configparser.ConfigParser(inline_comment_prefixes=("#",))
+    cp.read_string("[top]\n" + open(path).read())
+    if cp.has_option("procedure", "preshear_max_displacement_m"):
+        return cp.get("procedure", "preshear_max_displacement_m")
+    if cp.has_option("top", "based_on"):
+        return limit(os.path.join(os.path.dirname(path), cp.get("top", "based_on")))
+    return "0.03"
+print(limit(sys.argv[1]))
+EOF
+}
+
+# replays into D at the config's limit and, when it did not settle, into D.longer at the limit x factor; prints
+# read_replay's line, with "(rerun at X m)" after a rerun
+replay_adaptive() {
+  local cfg=$1 d=$2 r longer
+  shift 2
+  "$rstdem" replay --config "$cfg" --threads "$threads" "$@" --test "$plan" --out "$d" > "$d.log" 2>&1 || true
+  r=$(read_replay "$d" 2>/dev/null || echo "- failed")
+  if [[ $r == *" unsettled" ]]; then
+    longer=$(python3 -c "print('%.6g' % ($(travel_limit "$cfg") * $factor))")
+    "$rstdem" replay --config "$cfg" --threads "$threads" "$@" --procedure.preshear_max_displacement_m "$longer" \
+      --test "$plan" --out "$d.longer" > "$d.longer.log" 2>&1 || true
+    r="$(read_replay "$d.longer" 2>/dev/null || echo "- failed") (rerun at $longer m)"
+  fi
+  echo "$r"
 }
 
 for cfg in "${configs[@]}"; do
   name=$(basename "$cfg" .ini)
   mkdir -p "$out/$name"
-  echo "== $name ($cfg)"
+  echo "== $name ($cfg), travel limit $(travel_limit "$cfg") m"
   # 1. seed scatter at the base parameters
   taus=()
   t0=$(date +%s.%N)
   for s in $(seq 1 "$seeds"); do
-    d=$out/$name/seed$s
-    "$rstdem" replay --config "$cfg" --simulation.seed "$s" --test "$plan" --out "$d" > "$d.log" 2>&1 || true
-    taus+=("$(read_replay "$d" 2>/dev/null || echo "- failed")")
+    taus+=("$(replay_adaptive "$cfg" "$out/$name/seed$s" --simulation.seed "$s" | sed 's/ (rerun.*//')")
   done
   t1=$(date +%s.%N)
   printf '%s\n' "${taus[@]}" | python3 -c '
-import sys, statistics as st
+import math, sys, statistics as st
 rows = [l.split() for l in sys.stdin if l.strip()]
-vals = [list(map(float, r[:-1])) for r in rows if r[0] != "-"]
+vals = [[float(x) for x in r[:-1]] for r in rows if r[0] != "-"]
 print("  seeds %d, settled %d" % (len(rows), sum(r[-1] == "settled" for r in rows)))
-for k in range(len(vals[0]) if vals else 0):
-    v = [x[k] for x in vals]
+for k, s in enumerate((400, 800, 1600, 3200)):
+    v = [x[k] for x in vals if len(x) > k and not math.isnan(x[k])]
     if len(v) > 1:
-        print("  sigma_sh point %d: tau %.0f +- %.0f Pa (%.1f %%)" % (k + 1, st.mean(v), st.stdev(v), 100 * st.stdev(v) / st.mean(v)))
+        print("  sigma_sh %4d Pa: tau %.0f +- %.0f Pa (%.1f %%, %d seeds)" % (s, st.mean(v), st.stdev(v), 100 * st.stdev(v) / st.mean(v), len(v)))
 '
-  echo "  wall time per evaluation: $(python3 -c "print('%.1f s' % (($t1 - $t0) / $seeds))")"
+  echo "  wall time per evaluation: $(python3 -c "print('%.1f s' % (($t1 - $t0) / $seeds))") ($threads threads)"
   # 2. settled share over a Latin-hypercube sample of the default ranges (friction 0.1-0.9, surface energy
   #    0.05-4 J/m2 real), a fixed seed so that the sample is the same every run
   python3 - "$points" > "$out/$name.lhs" <<'EOF'
@@ -65,13 +105,12 @@ for u, v in zip(a, b):
     print("%.4f %.4f" % (0.1 + 0.8 * u, 0.05 * (4 / 0.05) ** v))
 EOF
   settled=0
+  rerun=0
   while read -r mu gamma; do
-    d=$out/$name/lhs_${mu}_$gamma
-    "$rstdem" replay --config "$cfg" --material.static_friction "$mu" --material.surface_energy_J_m2 "$gamma" \
-      --test "$plan" --out "$d" > "$d.log" 2>&1 || true
-    r=$(read_replay "$d" 2>/dev/null || echo "- failed")
-    echo "  mu $mu gamma $gamma J/m2: ${r}"
-    [[ $r == *" settled" ]] && settled=$((settled + 1))
+    r=$(replay_adaptive "$cfg" "$out/$name/lhs_${mu}_$gamma" --material.static_friction "$mu" --material.surface_energy_J_m2 "$gamma")
+    echo "  mu $mu gamma $gamma J/m2: $r"
+    if [[ $r == *" settled"* ]]; then settled=$((settled + 1)); fi
+    if [[ $r == *" settled (rerun"* ]]; then rerun=$((rerun + 1)); fi
   done < "$out/$name.lhs"
-  echo "  settled over the sample: $settled of $points"
+  echo "  settled over the sample: $settled of $points ($rerun of them only with the longer travel limit)"
 done

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The shear band of each shipped config (docs/replay.md "Shear band", docs/validation.md): one replay of a yield-locus
 # point per config, its band's centre and width in mean diameters, the bed height, and whether the band fits inside.
-# Usage: bench/shear_band.sh [OUT=out/shear_band] [CONFIG...]   (default: tiny.ini, fast.ini, liggghts/model.ini)
+# Usage: bench/shear_band.sh [OUT=out/shear_band] [CONFIG...]   (default: tiny.ini, fast.ini, liggghts/model.ini, trusted.ini)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:-out/shear_band}; shift || true
 configs=("$@")
-[ ${#configs[@]} -eq 0 ] && configs=("$repo/data/configs/tiny.ini" "$repo/data/configs/fast.ini" "$repo/data/liggghts/model.ini")
+[ ${#configs[@]} -eq 0 ] && configs=("$repo/data/configs/tiny.ini" "$repo/data/configs/fast.ini" "$repo/data/liggghts/model.ini" "$repo/data/configs/trusted.ini")
 rstdem=${RSTDEM:-$repo/build/pipeline/rstdem}
 mkdir -p "$out"
 cat > "$out/plan.ini" <<PLAN

@@ -14,17 +14,20 @@ using A = AnalyticCellEvaluator;
 namespace {
 const ParameterSpace kSpace({{A::kMu, "-", 0.1, 1.0, false}, {A::kGamma, "J/m2", 2.0, 10.0, false}});
 std::vector<TestCondition> design() { return locus_design({0.0}, {4000.0}, {0.2, 0.4, 0.8}); }
-}  // namespace
-
-TEST(GpCalibration, RecoversKnownParametersWithFewerRunsThanTheGrid) {
-  A ev;
-  const ParameterSet truth{{A::kMu, 0.70}, {A::kGamma, 7.0}};
-  // noise-free means with a 100 Pa replicate std (n = 3): the optimum is the truth
+// noise-free means with a 100 Pa replicate std (n = 3): the optimum is the truth
+std::vector<MeasuredPoint> exact_points(ModelEvaluator& ev, const ParameterSet& truth) {
   auto pts = synthesize_measurements(ev, truth, design(), 0.0, 1, 1);
   for (auto& p : pts) {
     p.std_Pa = 100.0;
     p.n = 3;
   }
+  return pts;
+}
+}  // namespace
+
+TEST(GpCalibration, RecoversKnownParametersWithFewerRunsThanTheGrid) {
+  A ev;
+  const auto pts = exact_points(ev, {{A::kMu, 0.70}, {A::kGamma, 7.0}});
   ev.reset_counters();
   const auto r = calibrate_gp(ev, pts, kSpace, {{A::kMu, 0.3}, {A::kGamma, 4.0}});
   std::cout << "[gp] mu=" << r.params.at(A::kMu) << " gamma=" << r.params.at(A::kGamma) << " DEM-equivalent runs "
@@ -82,4 +85,62 @@ TEST(GpCalibration, SurrogatePosteriorStdAgreesWithTheLaplaceWidthOnASmoothModel
   }
   EXPECT_GT(gp.extra.at("posterior_effective_samples").get<double>(), 20.0);
   EXPECT_TRUE(to_json(gp)["parameters"][0].contains("posterior_std"));
+}
+
+namespace {
+// The stand-in with an "unsettled" corner: above a surface energy of 8 J/m2 it flags every value as excluded and
+// returns half the strength (the strength of an unsettled bed is not the model's).
+class UnsettledCorner : public A {
+ protected:
+  Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) override {
+    Evaluation e = A::do_evaluate(p, conditions);
+    if (p.at(A::kGamma) <= 8.0) return e;
+    for (auto& t : e.tau_sh_Pa) t *= 0.5;
+    e.excluded.assign(conditions.size(), "preshear not steady within 0.03 m travel (test)");
+    return e;
+  }
+};
+}  // namespace
+
+// An evaluation the model flags (Evaluation::excluded) stays out of the surrogate and the samples, is listed with
+// its reason in details.excluded_evaluations, and the fit still finds the truth from the usable ones.
+TEST(GpCalibration, ExcludedEvaluationsStayOutOfTheSurrogateAndAreListedWithTheirReason) {
+  UnsettledCorner ev;
+  const auto pts = exact_points(ev, {{A::kMu, 0.70}, {A::kGamma, 7.0}});
+  const auto r = calibrate_gp(ev, pts, kSpace, {{A::kMu, 0.3}, {A::kGamma, 4.0}});
+  const auto& ex = r.extra.at("excluded_evaluations");
+  ASSERT_FALSE(ex.empty()) << "the initial design reaches gamma > 8";
+  for (const auto& h : ex) {
+    EXPECT_GT(h.at(A::kGamma).get<double>(), 8.0);
+    EXPECT_NE(h.at("excluded").get<std::string>().find("not steady"), std::string::npos);
+  }
+  for (const auto& s : r.samples) EXPECT_LE(s.params.at(A::kGamma), 8.0) << "an excluded evaluation became a sample";
+  std::size_t flagged_in_history = 0;
+  for (const auto& h : r.extra.at("history")) flagged_in_history += h.contains("excluded");
+  EXPECT_EQ(flagged_in_history, ex.size());
+  EXPECT_NEAR(r.params.at(A::kMu), 0.70, 0.03);
+  EXPECT_NEAR(r.params.at(A::kGamma), 7.0, 0.3);
+  EXPECT_TRUE(to_json(r)["details"].contains("excluded_evaluations"));
+}
+
+// A missing value (no tau_sh) with its reason: evaluate() throws naming the reason; evaluate_full() returns it.
+TEST(ModelEvaluator, AMissingExcludedValueThrowsWithItsReasonFromEvaluate) {
+  class NoValue : public A {
+   protected:
+    Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& c) override {
+      Evaluation e = A::do_evaluate(p, c);
+      e.tau_sh_Pa.back() = std::nan("");
+      e.excluded.assign(c.size(), "");
+      e.excluded.back() = "no tau_sh for the last point (no peak)";
+      return e;
+    }
+  } ev;
+  const auto full = ev.evaluate_full({}, design());
+  EXPECT_EQ(full.exclusion(), "no tau_sh for the last point (no peak)");
+  try {
+    ev.evaluate({}, design());
+    FAIL() << "evaluate() returned a missing value";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no peak"), std::string::npos) << e.what();
+  }
 }

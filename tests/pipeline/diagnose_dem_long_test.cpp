@@ -288,8 +288,9 @@ TEST(DiagnoseDem, NoMeasuredPointsIsAnErrorNamingTheSummary) {
 }
 
 // Replays whose preshear never settles are counted (diagnosis.json / calibration.json "dem_runs"): at friction 0.6
-// and surface energy 3.1 J/m2 the tiny cell does not reach a steady preshear (and tau_sh at 800 Pa was 1473 Pa
-// there against 2968 Pa at 0.59999 / 3.007); at the thesis values it does.
+// and surface energy 3.1 J/m2 the tiny cell does not reach a steady preshear within its 30 mm (and tau_sh at 800 Pa
+// was 1473 Pa there against 2968 Pa at 0.59999 / 3.007); at the thesis values it does. Without the adaptive
+// preshear (factor 1; with it the corner settles, DemEvaluator.AnUnsettledCorner...).
 TEST(DiagnoseDem, ReplaysWithoutSteadyPreshearAreCounted) {
   const fs::path d = fresh_dir("dem_eval_steady");
   rstdem::pipeline::DemEvaluatorOptions o;
@@ -297,6 +298,7 @@ TEST(DiagnoseDem, ReplaysWithoutSteadyPreshearAreCounted) {
   o.overrides = {"--consolidation.method", "during", "--material.pull_off_force_N", "0"};
   o.work_dir = d / "dem-runs";
   o.progress = false;
+  o.settle_travel_factor = 1.0;
   rstdem::pipeline::DemReplayEvaluator ev(o);
   std::vector<rstdem::pipeline::TestCondition> cond;
   for (double sh : {800.0, 1600.0, 3200.0}) {

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
+#include <random>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -366,4 +368,70 @@ TEST(DiagnoseCli, AnalyticModelWritesDiagnosisAndCalibrationJson) {
   EXPECT_EQ(g["kpi"]["1600"].size(), 8u);
   std::filesystem::remove_all(dir);
   std::filesystem::remove_all(thesis);
+}
+
+namespace {
+// The stand-in with a packing scatter: every value is multiplied by 1 + s z, z a standard normal drawn from a hash
+// of the parameter set (simulation.seed included) and the condition, so that, as in the DEM, any change of a
+// parameter or of the seed redraws the packing.
+class PackingStandIn : public A {
+ public:
+  static constexpr double kScatter = 0.06;
+ protected:
+  Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& c) override {
+    ParameterSet q = p;
+    q.erase("simulation.seed");
+    Evaluation e = A::do_evaluate(q, c);
+    std::uint64_t h = 1469598103934665603ull;
+    for (const auto& [k, v] : p) {
+      for (char ch : k) h = (h ^ std::uint64_t(std::uint8_t(ch))) * 1099511628211ull;
+      std::uint64_t bits;
+      std::memcpy(&bits, &v, sizeof bits);
+      h = (h ^ bits) * 1099511628211ull;
+    }
+    for (std::size_t i = 0; i < e.tau_sh_Pa.size(); ++i) {
+      std::mt19937_64 rng(h + 7919 * i);
+      e.tau_sh_Pa[i] *= 1.0 + kScatter * std::normal_distribution<double>(0.0, 1.0)(rng);
+    }
+    return e;
+  }
+};
+}  // namespace
+
+// Held-out packings (DiagnoseOptions::held_out_seed, held_out_seeds): on a model with packing scatter the best fits
+// with and without each change are evaluated again on K seeds no fit used, tau averaged over them, and the changes
+// credited there. With 4 seeds the hidden ageing is still named, every refit is held out, and each held-out chi2
+// costs 4 evaluations (3 more per refit and for the baseline than with 1 seed).
+TEST(Diagnose, HeldOutPackingsAveragedOverSeveralSeedsCreditTheHiddenAgeing) {
+  auto pts = measure(with(kTruthBase, A::kAgeingGain, 0.15), kTimeMoistureDesign, 11);
+  for (auto& p : pts) p.model_std_Pa = PackingStandIn::kScatter * std::abs(p.mean_Pa);
+  auto run = [&](int seeds) {
+    PackingStandIn ev;
+    DiagnoseOptions opt;
+    opt.use_gp = true;
+    opt.gp.max_evaluations = 14;  // the DEM budget: seconds, not minutes, of GP fits
+    opt.max_changes = 1;
+    opt.propose_next_tests = false;
+    opt.held_out_seed = 1000;
+    opt.held_out_seeds = seeds;
+    auto d = diagnose(ev, pts, kFree, {}, EffectRegistry::builtin(), opt);
+    return std::make_pair(d, ev.n_calls());
+  };
+  const auto [one, calls1] = run(1);
+  const auto [four, calls4] = run(4);
+  print("ageing, packing stand-in, 4 held-out seeds", four);
+  EXPECT_EQ(four.verdict, "missing_effect");
+  ASSERT_TRUE(four.effect);
+  EXPECT_EQ(*four.effect, "ageing");
+  std::size_t refitted = 0;
+  for (const auto& c : four.ranking)
+    if (c.refitted) {
+      ++refitted;
+      EXPECT_TRUE(c.held_out) << c.effect;
+    }
+  ASSERT_GT(refitted, 0u);
+  EXPECT_EQ(calls4 - calls1, 3 * (refitted + 1)) << "3 more held-out seeds for each refit and for the baseline";
+  bool said = false;
+  for (const auto& r : four.reasons) said = said || r.find("mean of packing seeds 1000-1003") != std::string::npos;
+  EXPECT_TRUE(said);
 }

@@ -630,12 +630,31 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
     for (std::size_t j = 0; j < d; ++j) h[space[j].name] = space.from_unit(j, u[j]);
     history.push_back(h);
   };
+  // An evaluation the model flags (Evaluation::excluded, e.g. a DEM preshear that did not settle) is kept out
+  // of the surrogate and of r.samples, listed with its reason, and the acquisition keeps kExcludedRadius (unit
+  // box) away from it, so that the same unusable point is not proposed again.
+  constexpr double kExcludedRadius = 0.05;
+  std::vector<Eigen::VectorXd> excluded_u;
+  json excluded = json::array();
   auto run = [&](const Eigen::VectorXd& u, const char* why) {
     std::vector<double> uv(u.data(), u.data() + u.size());
     const ParameterSet p = space.from_unit(uv, base);
-    const auto out = ev.evaluate(p, cond);
-    r.samples.push_back({p, out});
-    record(u, out, why);
+    const Evaluation e = ev.evaluate_full(p, cond);
+    if (const std::string reason = e.exclusion(); !reason.empty()) {
+      json h = {{"step", why}, {"excluded", reason}};
+      for (std::size_t j = 0; j < d; ++j) h[space[j].name] = space.from_unit(j, u[j]);
+      history.push_back(h);
+      excluded.push_back(h);
+      excluded_u.push_back(u);
+      return;
+    }
+    r.samples.push_back({p, e.tau_sh_Pa});
+    record(u, e.tau_sh_Pa, why);
+  };
+  auto near_excluded = [&](const Eigen::VectorXd& u) {
+    for (const auto& x : excluded_u)
+      if ((x - u).norm() < kExcludedRadius) return true;
+    return false;
   };
   // earlier evaluations of the same model at these conditions (e.g. the fit without an effect, whose points lie
   // on the effect-off face of this box): they cost nothing and anchor the surrogate there
@@ -658,7 +677,15 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
   for (const auto& h : halton(n_new, d, 1)) run(Eigen::Map<const Eigen::VectorXd>(h.data(), Eigen::Index(d)), "initial");
 
   std::vector<GaussianProcess> gps(m);
+  auto require_samples = [&] {
+    if (X.size() >= 2) return;
+    throw std::runtime_error("calibrate: " + std::to_string(excluded.size()) + " of " +
+                             std::to_string(excluded.size() + X.size()) + " evaluations were excluded (first: " +
+                             (excluded.empty() ? std::string("none") : excluded.front()["excluded"].get<std::string>()) +
+                             "), too few left for the surrogate; narrow the free ranges or lengthen the preshear");
+  };
   auto fit_gps = [&](std::uint64_t seed) {
+    require_samples();
     Eigen::MatrixXd Xm(X.size(), d);
     for (std::size_t k = 0; k < X.size(); ++k) Xm.row(k) = X[k].transpose();
     for (std::size_t i = 0; i < m; ++i) {
@@ -709,15 +736,17 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
     double eibest = -1;
     for (const auto& c : candidates) {
       Eigen::VectorXd u = Eigen::Map<const Eigen::VectorXd>(c.data(), Eigen::Index(d));
+      if (near_excluded(u)) continue;
       const double ei = expected_improvement(u, fbest);
       if (ei > eibest) { eibest = ei; ubest = u; }
     }
+    if (ubest.size() == 0) break;  // every candidate next to an excluded point
     const Eigen::VectorXd lo = Eigen::VectorXd::Zero(Eigen::Index(d)), hi = Eigen::VectorXd::Ones(Eigen::Index(d));
     BoundedOptions bo;
     bo.max_evaluations = 200;
     bo.initial_step = 0.02;
     const auto nm = minimise_bounded([&](const Eigen::VectorXd& u) { return -expected_improvement(u, fbest); }, ubest, lo, hi, bo);
-    if (-nm.f > eibest) { eibest = -nm.f; ubest = inside(nm.x); }
+    if (-nm.f > eibest && !near_excluded(inside(nm.x))) { eibest = -nm.f; ubest = inside(nm.x); }
     if (eibest < opt.ei_tolerance) {
       // exploit: the minimiser of the posterior-mean misfit, started from the best evaluated point
       const std::size_t kb = posterior_best().first;
@@ -726,7 +755,7 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
       const Eigen::VectorXd um = inside(mm.x);
       double dmin = 1e300;
       for (const auto& xk : X) dmin = std::min(dmin, (xk - um).norm());
-      if (dmin < 1e-3) break;
+      if (dmin < 1e-3 || near_excluded(um)) break;
       run(um, "posterior-mean optimum");
       continue;
     }
@@ -751,6 +780,7 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
   r.n_dem_runs = ev.n_runs() - runs0;
   r.n_evaluations = ev.n_calls() - calls0;
   r.extra["history"] = history;
+  r.extra["excluded_evaluations"] = excluded;
   r.extra["jacobian_source"] = "GP posterior mean (central differences, no extra runs)";
   return r;
 }

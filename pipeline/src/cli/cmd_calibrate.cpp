@@ -42,17 +42,22 @@ void write_json(const std::filesystem::path& p, const json& j) {
   f << std::setw(2) << j << "\n";
 }
 
-// DEM run health: how many distinct replays the fit used and how many of them had an unsettled preshear
+// DEM run health: how many distinct replays the fit used, how many were replayed with the longer preshear
+// travel (adaptive preshear) and how many still had an unsettled preshear (excluded from the fits)
 void add_dem_runs(const cli::ModelSpec& m, json& j) {
   if (!m.dem) return;
   const std::size_t bad = m.dem->runs_preshear_not_steady(), off = m.dem->runs_stress_off_target();
-  j["dem_runs"] = {{"distinct", m.dem->distinct_runs()}, {"preshear_not_steady", bad}, {"stress_off_target", off}};
+  j["dem_runs"] = {{"distinct", m.dem->distinct_runs()}, {"preshear_rerun", m.dem->runs_preshear_rerun()},
+                   {"preshear_not_steady", bad}, {"stress_off_target", off}, {"without_peak", m.dem->runs_without_peak()},
+                   {"preshear_travel_limit_m", m.dem->preshear_travel_limit_m()},
+                   {"settle_travel_factor", m.dem->settle_travel_factor()}};
   if (off)
     std::cerr << "warning: in " << off << " of " << m.dem->distinct_runs() << " DEM replays the lid servo did not hold a "
               << "target normal stress where tau is read (their tau belongs to another normal stress)\n";
   if (bad)
-    std::cerr << "warning: " << bad << " of " << m.dem->distinct_runs() << " DEM replays did not reach a steady preshear; "
-              << "their tau_sh is that of an unsettled bed (see the [dem] lines; docs/calibration.md, Limits)\n";
+    std::cerr << "warning: " << bad << " of " << m.dem->distinct_runs() << " DEM replays did not reach a steady preshear "
+              << "even with the longer travel limit; their evaluations were left out of the fits (see the [dem] lines "
+              << "and \"excluded_evaluations\"; docs/calibration.md, Limits)\n";
 }
 
 // a fit needs points: say where they went instead of failing later on empty vectors
@@ -242,7 +247,7 @@ int cmd_calibrate(int argc, char** argv) {
 int cmd_diagnose(int argc, char** argv) {
   std::string measured, out, calibrator;
   std::size_t max_changes = DiagnoseOptions{}.max_changes;
-  int held_out_seed = 0;
+  int held_out_seed = 0, held_out_seeds = 1;
   cli::ModelArgs margs;
   po::options_description opts("rstdem diagnose: which physical effect does the misfit point to?\noptions");
   opts.add_options()("help,h", "this help")("measured", po::value(&measured), "DIR of `rstdem analyse` (summary.json)")(
@@ -253,7 +258,9 @@ int cmd_diagnose(int argc, char** argv) {
                                             "far fewer runs; DEM default)")(
       "held-out-seed", po::value(&held_out_seed)->default_value(0),
       "DEM: evaluate the best fits with and without each change again on this packing seed and credit the changes "
-      "there (0 = off; docs/calibration.md, Evidence)");
+      "there (0 = off; docs/calibration.md, Evidence)")(
+      "held-out-seeds", po::value(&held_out_seeds)->default_value(1),
+      "DEM with --held-out-seed N: held-out packings per side (seeds N .. N+K-1, tau averaged over them)");
   cli::add_model_options(opts, margs);
   po::variables_map vm;
   const auto overrides = ini::parse_tool_command_line(argc, argv, opts, vm);
@@ -274,6 +281,8 @@ int cmd_diagnose(int argc, char** argv) {
   opt.max_changes = max_changes;
   if (held_out_seed < 0) throw std::invalid_argument("--held-out-seed must be >= 0");
   opt.held_out_seed = held_out_seed;
+  if (held_out_seeds < 1) throw std::invalid_argument("--held-out-seeds must be >= 1");
+  opt.held_out_seeds = held_out_seeds;
   opt.use_gp = calibrator == "gp";
   opt.gp.max_evaluations = m.gp_budget;
   auto pts = read_summary(measured).shear_points;

@@ -363,11 +363,15 @@ int cmd_report(int argc, char** argv) {
   auto dem_health = [&](const json& j) {
     if (!j.contains("dem_runs")) return;
     const json& r = j["dem_runs"];
-    const auto bad = r.value("preshear_not_steady", 0), all = r.value("distinct", 0);
+    const auto bad = r.value("preshear_not_steady", 0), all = r.value("distinct", 0), rerun = r.value("preshear_rerun", 0);
+    if (rerun > 0)
+      p.paragraph(std::to_string(rerun) + " of " + std::to_string(all) +
+                  " DEM replays did not settle within the preshear travel limit and were replayed with a longer one "
+                  "(adaptive preshear, docs/calibration.md).");
     if (bad > 0)
       p.paragraph("Warning: " + std::to_string(bad) + " of " + std::to_string(all) +
-                  " DEM replays did not reach a steady preshear; their shear strengths are those of unsettled beds "
-                  "(narrow the free parameter ranges to where the cell settles, docs/calibration.md).");
+                  " DEM replays did not reach a steady preshear even then; their shear strengths are those of unsettled "
+                  "beds and were left out of the fits (listed with their reasons in the JSON, \"excluded_evaluations\").");
     const auto off = r.value("stress_off_target", 0);
     if (off > 0)
       p.paragraph("Warning: in " + std::to_string(off) + " of " + std::to_string(all) +

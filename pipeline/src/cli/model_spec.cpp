@@ -27,6 +27,10 @@ void add_model_options(po::options_description& opts, ModelArgs& a) {
       "free", po::value(&a.free)->composing(), "free parameter KEY:LOWER:UPPER[:log] (repeatable; default: friction "
                                                 "and surface energy)")(
       "jobs,j", po::value(&a.jobs), "DEM: replay groups run concurrently (default: number of cores)")(
+      "settle-travel-factor", po::value(&a.settle_travel_factor)->default_value(3.0),
+      "DEM: a replay whose preshear does not settle within procedure.preshear_max_displacement_m is replayed with "
+      "the limit times this factor; one that still does not settle is left out of the fits with its reason (1 = no "
+      "rerun)")(
       "model-seeds", po::value(&a.model_seeds),
       "DEM: seeds used to measure the model's packing scatter, added to the weights (default 3; 0 = none)")(
       "budget", po::value(&a.budget), "GP calibration: model evaluations per fit (default: analytic 40, DEM 14)")(
@@ -105,6 +109,8 @@ ModelSpec load_model(const ModelArgs& a, const std::vector<std::string>& overrid
     const char* cache = std::getenv("RSTDEM_DEM_CACHE");
     o.work_dir = cache && *cache ? std::filesystem::path(cache) : out / "dem-runs";
     o.jobs = a.jobs;
+    if (!(a.settle_travel_factor >= 1.0)) throw std::invalid_argument("--settle-travel-factor must be >= 1");
+    o.settle_travel_factor = a.settle_travel_factor;
     auto ev = std::make_unique<DemReplayEvaluator>(o);
     m.dem = ev.get();
     m.registry = ev->registry();

@@ -27,6 +27,7 @@ struct ModelArgs {
   int budget = 0;           // 0: model default GP budget
   bool force_lm = false;    // allow least squares through the DEM (refused by default: require_smooth_model)
   int liggghts_ranks = 1;   // --model liggghts:...: MPI ranks per LIGGGHTS run
+  double settle_travel_factor = 3.0;  // DEM: adaptive preshear (DemEvaluatorOptions::settle_travel_factor)
 };
 
 void add_model_options(boost::program_options::options_description& opts, ModelArgs& a);

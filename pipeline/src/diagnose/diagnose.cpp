@@ -311,11 +311,18 @@ bool stochastic(const Context& c) {
   return false;
 }
 
-// chi2 of `p` on a packing seed no fit used (DiagnoseOptions::held_out_seed).
+// chi2 of `p` on packing seeds no fit used (DiagnoseOptions::held_out_seed, held_out_seeds): of the mean tau over
+// the seeds, the model's prediction with its packing scatter divided by sqrt(K).
 double held_out_chi2(Context& c, const ParameterSet& p) {
-  ParameterSet q = p;
-  q["simulation.seed"] = double(c.opt.held_out_seed);
-  return chi2_of(c, c.ev.evaluate(q, c.cond));
+  const int k = std::max(1, c.opt.held_out_seeds);
+  std::vector<double> mean(c.cond.size(), 0.0);
+  for (int s = 0; s < k; ++s) {
+    ParameterSet q = p;
+    q["simulation.seed"] = double(c.opt.held_out_seed + s);
+    const auto tau = c.ev.evaluate(q, c.cond);
+    for (std::size_t i = 0; i < tau.size(); ++i) mean[i] += tau[i] / double(k);
+  }
+  return chi2_of(c, mean);
 }
 
 // One round: screen and refit every candidate against the baseline, ranked. Returns the baseline's chi2 the
@@ -513,8 +520,11 @@ Diagnosis diagnose(ModelEvaluator& ev, const std::vector<MeasuredPoint>& measure
     const double credited = run_round(c, b0, model, cands, ambient_w);
     d.credited_chi2 = credited;
     if (opt.held_out_seed > 0 && stochastic(c))
-      d.reasons.push_back("the best fits without and with each change were evaluated again on packing seed " +
-                          std::to_string(opt.held_out_seed) + ", which no fit used (baseline chi2 " + num(b0.chi2) + " -> " +
+      d.reasons.push_back("the best fits without and with each change were evaluated again on " +
+                          (opt.held_out_seeds > 1 ? "the mean of packing seeds " + std::to_string(opt.held_out_seed) + "-" +
+                                                        std::to_string(opt.held_out_seed + opt.held_out_seeds - 1) + ", which"
+                                                  : "packing seed " + std::to_string(opt.held_out_seed) + ", which") +
+                          " no fit used (baseline chi2 " + num(b0.chi2) + " -> " +
                           num(credited) + "): the changes are credited there, free of the selection of the best draw");
     else if (credited < b0.chi2)
       d.reasons.push_back("a refit evaluated a better fit of the free parameters alone (chi2 " + num(b0.chi2) + " -> " +

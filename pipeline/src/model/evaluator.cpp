@@ -78,6 +78,14 @@ std::size_t ModelEvaluator::count_groups(const std::vector<TestCondition>& condi
   return keys.size();
 }
 
+std::vector<double> ModelEvaluator::evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
+  Evaluation e = evaluate_full(p, conditions);
+  for (std::size_t i = 0; i < e.tau_sh_Pa.size(); ++i)
+    if (std::isnan(e.tau_sh_Pa[i]) && i < e.excluded.size() && !e.excluded[i].empty())
+      throw std::runtime_error(description() + ": " + e.excluded[i]);
+  return std::move(e.tau_sh_Pa);
+}
+
 Evaluation ModelEvaluator::evaluate_full(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
   ParameterSet full = defaults();
   for (const auto& [k, v] : p) full[k] = v;
@@ -85,6 +93,8 @@ Evaluation ModelEvaluator::evaluate_full(const ParameterSet& p, const std::vecto
   if (e.tau_sh_Pa.size() != conditions.size())
     throw std::logic_error(description() + ": returned " + std::to_string(e.tau_sh_Pa.size()) + " values for " +
                            std::to_string(conditions.size()) + " conditions");
+  if (!e.excluded.empty() && e.excluded.size() != conditions.size())
+    throw std::logic_error(description() + ": exclusions do not match the conditions");
   n_runs_ += count_groups(conditions);
   ++n_calls_;
   return e;

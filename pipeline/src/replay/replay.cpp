@@ -261,6 +261,7 @@ rst::TrialReduction reduce_point(ReplayPoint& p, const rst::AnalysisSettings& se
   p.sigma_sh_Pa = red.sigma_sh_Pa;
   p.tau_pre_Pa = red.tau_pre_Pa;
   p.sigma_pre_Pa = red.sigma_pre_Pa;
+  p.max_shear_tau_Pa = red.peak_tau_Pa;
   p.failures = red.failures;
   return red;
 }

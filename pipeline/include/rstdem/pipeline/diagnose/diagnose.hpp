@@ -47,6 +47,9 @@ struct DiagnoseOptions {
   /// 0 = off, the default: one held-out packing is a single draw of the scatter, and on the tiny cell it moved the
   /// baseline chi2 from 54 to 130 and split a tie of two refits that each fit within the scatter (docs/calibration.md).
   int held_out_seed = 0;
+  /// Held-out packings per side: seeds held_out_seed .. held_out_seed + held_out_seeds - 1, the model's tau the mean
+  /// over them (its scatter falls as 1/sqrt(K)), so that one unlucky packing does not decide.
+  int held_out_seeds = 1;
   /// Calibrate and refit with the GP surrogate (calibrate_gp) instead of LM through the evaluator: tens instead of
   /// thousands of runs, the setting for the DEM replay.
   bool use_gp = false;

@@ -17,6 +17,7 @@
 #include <atomic>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <set>
 #include <string>
 #include <vector>
@@ -31,7 +32,9 @@ struct DemEvaluatorOptions {
   std::string config_path;                 ///< scenario config (data/configs/*.ini)
   std::vector<std::string> overrides;      ///< `--section.key VALUE` pairs applied to every run
   std::filesystem::path work_dir;          ///< required: work_dir/<run id>/ holds each replay (checkpoints, resume)
-  unsigned jobs = 0;                       ///< replay groups run concurrently; 0 = hardware threads
+  /// Cores for the replay groups (0 = hardware threads): groups run concurrently when they fill whole waves, else
+  /// one at a time with the engine's threads on every core (same results either way).
+  unsigned jobs = 0;
   bool progress = true;                    ///< one line per finished replay on stderr
   const std::atomic<bool>* interrupt = nullptr;
   /// Secant step of sensitivities in the unit box (ModelEvaluator::jacobian_step): large, because the replay is
@@ -41,6 +44,12 @@ struct DemEvaluatorOptions {
   /// pipeline/liggghts/deck.hpp) with this many MPI ranks.
   bool liggghts = false;
   int liggghts_ranks = 1;
+  /// Adaptive preshear: a replay group whose preshear did not reach steady state within the config's travel
+  /// limit (`procedure.preshear_max_displacement_m`) is replayed once more with the limit times this factor (the
+  /// same trajectory continued: the stage ends on travel, so the rerun repeats the first run bit for bit up to
+  /// the old limit). A group that still does not settle is excluded from fits (Evaluation::excluded, with the
+  /// travel in the reason). 1 = no rerun.
+  double settle_travel_factor = 3.0;
 };
 
 class DemReplayEvaluator : public ModelEvaluator {
@@ -71,26 +80,45 @@ class DemReplayEvaluator : public ModelEvaluator {
 
   std::size_t particles() const { return particles_; }
   const std::string& config_path() const { return opt_.config_path; }
-  /// Distinct replay runs (cache ids) used so far, and those whose preshear did not reach steady state by the
-  /// criterion: their tau_sh is the strength of an unsettled bed (e.g. tiny.ini at surface energies of ~3 J/m2,
-  /// where neighbouring parameter sets gave tau_sh differing by 2x), so a fit that leans on them fits noise.
+  /// Distinct replay runs (cache ids) used so far; those replayed with the longer travel limit (adaptive
+  /// preshear); and those whose preshear did not reach steady state even then: their tau_sh is the strength of an
+  /// unsettled bed (e.g. tiny.ini at surface energies of ~3 J/m2, where neighbouring parameter sets gave tau_sh
+  /// differing by 2x), so their evaluations are excluded from fits.
   std::size_t distinct_runs() const { return run_ids_.size(); }
+  std::size_t runs_preshear_rerun() const { return rerun_ids_.size(); }
   std::size_t runs_preshear_not_steady() const { return unsteady_ids_.size(); }
+  /// The preshear travel limit of the config (after the overrides) [m].
+  double preshear_travel_limit_m() const { return travel_limit_m_; }
+  double settle_travel_factor() const { return opt_.settle_travel_factor; }
   /// Distinct runs in which the lid servo did not hold a target normal stress within the procedure's tolerance
   /// where tau is read (the replay's warnings): their tau belongs to another normal stress.
   std::size_t runs_stress_off_target() const { return off_target_ids_.size(); }
+  /// Distinct runs with a point whose shear reached no peak within its travel: its tau_sh is the largest smoothed
+  /// tau of the shear step (ReplayPoint::max_shear_tau_Pa), a lower bound of the model's strength.
+  std::size_t runs_without_peak() const { return no_peak_ids_.size(); }
 
  protected:
   Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) override;
 
  private:
-  std::vector<ReplayPoint> run(const ParameterSet& full, const std::vector<TestCondition>& conditions);
+  /// The points of every condition; `excluded` (when given) gets per condition the reason it must not be fitted.
+  std::vector<ReplayPoint> run(const ParameterSet& full, const std::vector<TestCondition>& conditions,
+                               std::vector<std::string>* excluded = nullptr);
+  struct Group;  ///< one replay group of an evaluation (dem_evaluator.cpp)
+  std::vector<Group> make_groups_(const ParameterSet& full, const std::vector<TestCondition>& conditions,
+                                  const std::string& config_hash) const;
+  void assign_dir_(Group& g, const std::string& config_hash) const;
+  void run_group_(Group& g, bool rerun, int threads, std::mutex& log_mutex);
+  /// Runs groups[which[*]] concurrently (opt_.jobs), then rethrows the first failure.
+  void run_groups_(std::vector<Group>& groups, const std::vector<std::size_t>& which, bool rerun);
   DemEvaluatorOptions opt_;
   ParameterSet defaults_;
   std::map<std::string, std::string> config_text_;
   std::vector<std::string> config_files_;  ///< the config and the files it is based_on  ///< config values of the keys effects require when on
   std::size_t particles_ = 0;
-  std::set<std::string> run_ids_, unsteady_ids_, off_target_ids_;
+  double travel_limit_m_ = 0.0;
+  int config_threads_ = 1;  ///< simulation.threads of the config (after the overrides)
+  std::set<std::string> run_ids_, rerun_ids_, unsteady_ids_, off_target_ids_, no_peak_ids_;
 };
 
 }  // namespace rstdem::pipeline

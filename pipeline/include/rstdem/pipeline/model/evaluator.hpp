@@ -64,10 +64,19 @@ class ParameterSpace {
 };
 
 /// What one evaluation returns: tau_sh per condition, and tau_pre (steady-state preshear stress) per condition
-/// when the evaluator provides it (empty otherwise).
+/// when the evaluator provides it (empty otherwise). `excluded`, when not empty, has per condition the reason its
+/// value must not be fitted ("" = usable): e.g. a DEM preshear that did not settle within the travel limit, whose
+/// tau_sh is the strength of an unsettled bed. A fit leaves such an evaluation out and lists it with the reason.
 struct Evaluation {
   std::vector<double> tau_sh_Pa;
   std::vector<double> tau_pre_Pa;
+  std::vector<std::string> excluded;
+  /// The first reason of `excluded`, "" when every value is usable.
+  std::string exclusion() const {
+    for (const auto& r : excluded)
+      if (!r.empty()) return r;
+    return {};
+  }
 };
 
 /// A model of the shear cell. Derived classes implement do_evaluate(); evaluate() counts the cost.
@@ -81,9 +90,9 @@ struct Evaluation {
 class ModelEvaluator {
  public:
   virtual ~ModelEvaluator() = default;
-  std::vector<double> evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) {
-    return evaluate_full(p, conditions).tau_sh_Pa;
-  }
+  /// tau_sh per condition. Throws std::runtime_error with the reason when a value is missing (an excluded
+  /// condition without a value); an excluded value that exists is returned (evaluate_full() tells which).
+  std::vector<double> evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions);
   Evaluation evaluate_full(const ParameterSet& p, const std::vector<TestCondition>& conditions);
   std::size_t n_runs() const { return n_runs_; }
   std::size_t n_calls() const { return n_calls_; }

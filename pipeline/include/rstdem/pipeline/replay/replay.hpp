@@ -66,6 +66,9 @@ struct ReplayOptions {
 struct ReplayPoint {
   ReplayCondition condition;
   std::optional<double> tau_sh_Pa, sigma_sh_Pa, tau_pre_Pa, sigma_pre_Pa;  ///< reduced as `rstdem analyse` does
+  /// The largest smoothed tau of the shear step, also when it is no peak (the curve still rising at the travel
+  /// limit): a lower bound of the strength, which the DEM evaluator uses where tau_sh is missing.
+  std::optional<double> max_shear_tau_Pa;
   bool steady_state_reached = false;     ///< the DEM preshear met the [procedure] steady-state criterion
   bool peak_found = false;               ///< the DEM shear stopped on the peak criterion (not the travel limit)
   double bulk_density_kg_m3 = 0.0;       ///< at the end of preshear
