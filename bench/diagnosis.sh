@@ -25,14 +25,8 @@ mkdir -p "$out"
 plan=$out/plan.ini
 printf '[plan]\nname = bench\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 400 800 1600 3200\n' > "$plan"
 
-# tau_sh per sigma_sh (ascending; "nan" where the point has none) and whether the preshear settled, from a
-# replay's points.csv and qc.csv
-read_replay() {
-  python3 - "$1" <<'EOF'
-import csv, sys
-d = sys.argv[1]
-qc = list(csv.DictReader(open(d + "/qc.csv")))
-tau = {float(r["sigma_sh_Pa"]): r["tau_sh_Pa"] for r in csv.DictReader(open(d + "/points.csv"))}
+# tau_sh per sigma_sh (ascending; "nan" where excluded) and whether the preshear settled
+read_replay() { python3 "$repo/bench/replay_tau.py" "$1"; }
 levels = sorted(float(r["sigma_sh_Pa"]) for r in qc)
 steady = all("preshear did not reach steady state" not in (r.get("reason") or "") for r in qc)
 vals = [min(tau.items(), key=lambda kv: abs(kv[0] - s))[1] if tau and min(abs(k - s) for k in tau) < 0.05 * s else "nan" for s in levels]

@@ -26,11 +26,8 @@ cases=(
   "trend_gamma_100|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--material.surface_energy_J_m2 14.285714|5500|Fig 4.7 (read off, about)"
 )
 
-tau_of() {  # qc.csv -> tau_sh at each sigma_sh of the plan (ascending), "excl" where the analysis excluded the point
-  python3 -c 'import csv,re,sys
-rows=list(csv.DictReader(open(sys.argv[1])))
-pts=sorted(rows, key=lambda r: float(re.search(r"sh([0-9.]+)Pa", r["trial_id"]).group(1)))
-print(" ".join("%.0f" % float(r["tau_sh_Pa"]) if r["status"] == "kept" else "excl" for r in pts))' "$1"
+tau_of() {  # a replay folder -> tau_sh at each sigma_sh of the plan (ascending), "nan" where the analysis excluded it
+  python3 "$repo/bench/replay_tau.py" "$1" | sed 's/ [a-z]*settled$//'
 }
 
 printf '%-16s %-28s %-24s %-22s %s\n' case "rstdem tau_sh (Pa), seeds" "mean +- sd" thesis source
@@ -45,11 +42,11 @@ for c in "${cases[@]}"; do
       "$rstdem" replay --config "$config" --test "$plan" --out "$dir" --quiet --threads "$threads" --simulation.seed "$s" $extra \
         > "$out/$name.seed$s.log" 2>&1 || { echo "$name seed $s failed: $out/$name.seed$s.log" >&2; continue; }
     fi
-    all+=("$(tau_of "$dir/qc.csv")")
+    all+=("$(tau_of "$dir")")
   done
   stats=$(printf '%s\n' "${all[@]}" | python3 -c 'import sys,statistics as st
 rows=[l.split() for l in sys.stdin if l.strip()]
-cols=[[float(v) for v in c if v != "excl"] for c in zip(*rows)]
+cols=[[float(v) for v in c if v != "nan"] for c in zip(*rows)]
 print("  ".join(("%.0f +- %.0f (n %d)" % (st.mean(c), st.stdev(c) if len(c) > 1 else 0, len(c))) if c else "all excluded" for c in cols))')
   printf '%-16s %-28s %-24s %-22s %s\n' "$name" "$(printf '%s; ' "${all[@]}")" "$stats" "$thesis" "$source"
 done

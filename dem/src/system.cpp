@@ -1,6 +1,7 @@
 // Non-template parts of the DEM step: integration, wrapping, neighbour rebuilds with history carry-over.
 #include "rstdem/dem/system.hpp"
 #include "rstdem/dem/prefetch.hpp"
+#include "cell_grid.hpp"
 
 #include <omp.h>
 
@@ -740,9 +741,8 @@ detail::CellGrid System::bin_entries_(double reach, int T) {
   // (a stable counting sort, so a cell holds its entries in that order, whatever the thread count). Each thread
   // makes the images of its own particles (the candidate search's part, below) and counts and bins its particles
   // and its images as two ranges of that order (its particles among the particles, its images among the images),
-  // so the lines it writes are mostly those its search reads, and there is no serial merge: ghosts, merge and
-  // binning took 10.8 ms of the bench's two-thread rebuilds with a serial merge and one entry range per thread (the
-  // last thread binned every image, into every part of the cell arrays), 8.0-8.6 ms so (bench/README.md, "One
+  // so the lines it writes are mostly those its search reads, and there is no serial merge (with one, and one entry
+  // range per thread, the last thread binned every image into every part of the cell arrays: bench/history.md, "One
   // region for many steps, and the rebuild").
   const Periodicity& P = periodicity;
   const bool any_periodic = P.sector || P.periodic[0] || P.periodic[1] || P.periodic[2];

@@ -123,6 +123,37 @@ TEST(GpCalibration, ExcludedEvaluationsStayOutOfTheSurrogateAndAreListedWithThei
   EXPECT_TRUE(to_json(r)["details"].contains("excluded_evaluations"));
 }
 
+// Exclusions that leave the initial design too thin for a surrogate (a one-parameter design of 3 points, 2 of them
+// where the bed does not settle) do not stop the fit: the space-filling sequence goes on until enough
+// evaluations are usable, and the fit finds the truth in the settled part of the range.
+TEST(GpCalibration, ExclusionsThatThinTheInitialDesignAreToppedUpFromTheSequence) {
+  class UnsettledAboveMu : public A {
+   protected:
+    Evaluation do_evaluate(const ParameterSet& p, const std::vector<TestCondition>& conditions) override {
+      Evaluation e = A::do_evaluate(p, conditions);
+      if (p.at(A::kMu) <= 0.35) return e;
+      e.excluded.assign(conditions.size(), "preshear not steady within 0.09 m travel (test)");
+      return e;
+    }
+  } ev;
+  const ParameterSpace mu_only({{A::kMu, "-", 0.1, 1.0, false}});
+  const auto pts = exact_points(ev, {{A::kMu, 0.25}, {A::kGamma, 5.0}});
+  GpCalibrationOptions o;
+  o.max_evaluations = 14;
+  const auto r = calibrate_gp(ev, pts, mu_only, {{A::kMu, 0.3}, {A::kGamma, 5.0}}, o);
+  std::size_t initial = 0, excluded_initial = 0, topped_up = 0;
+  for (const auto& h : r.extra.at("history")) {
+    const std::string step = h.at("step").get<std::string>();
+    if (step == "initial") ++initial, excluded_initial += h.contains("excluded");
+    if (step == "initial (after exclusions)") topped_up += !h.contains("excluded");
+  }
+  EXPECT_EQ(initial, 3u);
+  EXPECT_EQ(excluded_initial, 2u) << "the design this test is built on: mu 0.55 and 0.775 unsettled, 0.325 settled";
+  EXPECT_GE(topped_up, 1u);
+  EXPECT_NEAR(r.params.at(A::kMu), 0.25, 0.02);
+  for (const auto& s : r.samples) EXPECT_LE(s.params.at(A::kMu), 0.35);
+}
+
 // A missing value (no tau_sh) with its reason: evaluate() throws naming the reason; evaluate_full() returns it.
 TEST(ModelEvaluator, AMissingExcludedValueThrowsWithItsReasonFromEvaluate) {
   class NoValue : public A {

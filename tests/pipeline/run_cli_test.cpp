@@ -57,4 +57,20 @@ TEST(RunCli, ChainsAnalyseCalibrateReplayCompareDiagnoseReport) {
   std::cout << "first run " << first << " s\n";
 }
 
+// analyse_args are `rstdem analyse` options read by analyse's own parser: a wrong one is refused before any stage
+// runs, naming the run config's file, line and key, and nothing is written.
+TEST(RunCli, AnUnknownAnalyseOptionNamesTheRunConfigLineAndKey) {
+  const fs::path d = fresh_dir("run_cli_bad_args");
+  std::ofstream(d / "run.ini") << "[run]\nmeasured = " << RSTDEM_DATA_DIR << "/thesis\n"
+                               << "analyse_args = --exclude-sigma-sh-Pa 400 --no-such-option 1\n"
+                               << "model = " << RSTDEM_DATA_DIR << "/configs/tiny.ini\n";
+  EXPECT_NE(run_rstdem("run --config " + (d / "run.ini").string() + " --out " + (d / "out").string(), d / "run.log"), 0);
+  const std::string log = slurp(d / "run.log");
+  EXPECT_NE(log.find("run.ini"), std::string::npos) << log;
+  EXPECT_NE(log.find("analyse_args"), std::string::npos) << log;
+  EXPECT_NE(log.find("no-such-option"), std::string::npos) << log;
+  EXPECT_NE(log.find(":3"), std::string::npos) << "line 3 of the config: " << log;
+  EXPECT_FALSE(fs::exists(d / "out" / "analysis")) << "no stage ran";
+}
+
 }  // namespace

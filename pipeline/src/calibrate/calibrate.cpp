@@ -675,6 +675,12 @@ CalibrationResult calibrate_gp(ModelEvaluator& ev, const std::vector<MeasuredPoi
   // the space-filling design tops the earlier evaluations up to n0 (at least d + 1 new points)
   const std::size_t n_new = std::max(d + 1, n0 > n_prior ? n0 - n_prior : std::size_t{0});
   for (const auto& h : halton(n_new, d, 1)) run(Eigen::Map<const Eigen::VectorXd>(h.data(), Eigen::Index(d)), "initial");
+  // Excluded evaluations (e.g. replays whose preshear did not settle in part of the box) can leave the design too
+  // thin for a surrogate: the space-filling sequence goes on, within the budget, until d + 1 evaluations are usable.
+  for (std::size_t k = n_new; X.size() < d + 1 && ev.n_calls() - calls0 < opt.max_evaluations; ++k) {
+    const auto h = halton(1, d, 1 + k).front();
+    run(Eigen::Map<const Eigen::VectorXd>(h.data(), Eigen::Index(d)), "initial (after exclusions)");
+  }
 
   std::vector<GaussianProcess> gps(m);
   auto require_samples = [&] {

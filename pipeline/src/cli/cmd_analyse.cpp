@@ -1,14 +1,17 @@
 // rstdem analyse INPUT... --out DIR: RST exports / points tables -> yield loci, flow function, CIs (docs/analysis.md).
 #include <boost/program_options.hpp>
 #include <iostream>
+#include <sstream>
 
-#include "rstdem/rst_analysis/analysis.hpp"
+#include "analyse_options.hpp"
 
 namespace rstdem::pipeline {
 namespace po = boost::program_options;
 
-int cmd_analyse(int argc, char** argv) {
-  rst::AnalysisSettings st;
+namespace cli {
+std::optional<AnalyseStageOptions> parse_analyse(const std::vector<std::string>& args) {
+  AnalyseStageOptions a;
+  rst::AnalysisSettings& st = a.settings;
   std::vector<std::string> inputs;
   std::string out;
   std::vector<double> ci_extra, rst01_sigma;
@@ -44,15 +47,16 @@ int cmd_analyse(int argc, char** argv) {
   po::positional_options_description pos;
   pos.add("input", -1);
   po::variables_map vm;
-  po::store(po::command_line_parser(argc, argv).options(all).positional(pos).run(), vm);
+  po::store(po::command_line_parser(args).options(all).positional(pos).run(), vm);
   po::notify(vm);
   if (vm.count("help")) {
     std::cout << opts << "\n";
-    return 0;
+    return std::nullopt;
   }
   if (inputs.empty() || out.empty()) {
-    std::cerr << opts << "\nerror: need at least one INPUT and --out DIR\n";
-    return 2;
+    std::ostringstream os;
+    os << opts << "\nerror: need at least one INPUT and --out DIR";
+    throw UsageError(os.str());
   }
   for (double l : ci_extra) {
     if (!(l > 0.0 && l < 1.0)) throw std::invalid_argument("--ci levels must lie in (0, 1)");
@@ -64,16 +68,27 @@ int cmd_analyse(int argc, char** argv) {
     throw std::invalid_argument("--peak-smoothing must be an odd number >= 1");
   if (st.steady.window_samples < 3) throw std::invalid_argument("--steady-window must be >= 3");
   if (vm.count("bulk-density-kg-m3")) st.bulk_density_kg_m3 = bulk_density;
-  std::optional<rst::Rst01Parameters> rst01_opt;
   if (!rst01_sigma.empty()) {
     rst01.sigma_sh_Pa = rst01_sigma;
-    rst01_opt = rst01;
+    a.rst01 = rst01;
   }
-  std::vector<std::filesystem::path> paths(inputs.begin(), inputs.end());
-  const auto input = rst::load_inputs(paths, rst01_opt);
-  const auto result = rst::analyse(input, st);
-  rst::write_results(out, result, input);
-  if (!vm.count("quiet")) std::cout << rst::human_summary(result) << "results: " << out << "/{summary.json,points.csv,qc.csv,analysis.h5}\n";
+  a.inputs.assign(inputs.begin(), inputs.end());
+  a.out = out;
+  a.quiet = vm.count("quiet") > 0;
+  return a;
+}
+
+}  // namespace cli
+
+int cmd_analyse(int argc, char** argv) {
+  std::optional<AnalyseStageOptions> a;
+  try {
+    a = cli::parse_analyse(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const cli::UsageError& e) {
+    std::cerr << e.what() << "\n";
+    return 2;
+  }
+  if (a) analyse_stage(*a);
   return 0;
 }
 

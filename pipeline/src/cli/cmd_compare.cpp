@@ -22,12 +22,7 @@ int cmd_compare(int argc, char** argv) {
     return 0;
   }
   po::notify(vm);
-  const auto c = compare_summaries(read_summary(measured), read_summary(model));
-  write_comparison(c, out, {{"tool", "rstdem compare"}, {"measured", measured}, {"model", model}});
-  std::cout << "shear points: " << c.shear.n << " matched, " << c.unmatched_measured.size()
-            << " measured rows without model value; RMSE " << c.shear.rmse << " Pa, NRMSE " << c.shear.nrmse
-            << ", outside 80 % CI " << c.shear.n_outside_ci80 << "/" << c.shear.n_ci80 << "\n";
-  for (const auto& u : c.unmatched_measured) std::cout << "  unmatched: " << u << "\n";
+  compare_stage(measured, model, out);
   return 0;
 }
 

@@ -59,19 +59,7 @@ int cmd_replay(int argc, char** argv) {
   const ReplayPlan plan = load_tests(paths);
   try {
     const ReplayResult r = replay(config, overrides, plan, opt);
-    std::printf("%-48s %10s %10s %10s %10s %8s %6s %6s\n", "test_id", "sigma_sh", "tau_sh", "tau_pre", "rho_b", "I_pre", "steady", "peak");
-    for (const ReplayPoint& p : r.points)
-      std::printf("%-48s %10.1f %10.1f %10.1f %10.1f %8.5f %6s %6s\n", p.condition.test_id.c_str(), p.condition.sigma_sh_Pa,
-                  p.tau_sh_Pa.value_or(NAN), p.tau_pre_Pa.value_or(NAN), p.bulk_density_kg_m3, p.inertial_number_preshear,
-                  p.steady_state_reached ? "yes" : "NO", p.peak_found ? "yes" : "NO");
-    for (const ReplayPoint& p : r.points)
-      if (p.mixed_fraction > 0.0)
-        std::printf("threads, %s: %.1f %% of the particles mixed, %.1f %% kicked after the barrier (the branch's last "
-                    "neighbour list)\n",
-                    p.condition.test_id.c_str(), 100.0 * p.mixed_fraction, 100.0 * p.late_fraction);
-    for (const std::string& w : r.warnings) std::fprintf(stderr, "rstdem replay: warning: %s\n", w.c_str());
-    std::printf("particles %zu, wall time %.1f s; results: %s/{curves/,summary.json,replay.h5}\n",
-                r.points.empty() ? std::size_t{0} : r.points.front().particles, r.wall_time_s, out.c_str());
+    print_replay_table(r, out);
   } catch (const dem::scenarios::Interrupted& e) {
     std::fprintf(stderr, "replay %s; rerun the same command to resume\n", e.what());
     return 130;

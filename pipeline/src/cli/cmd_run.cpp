@@ -1,47 +1,29 @@
-// rstdem run --config RUN.ini --out DIR: the main job, analyse -> calibrate -> replay -> compare -> diagnose ->
-// report, each stage the same code as its own command, outputs in DIR/<stage>/ (docs/run.md). DEM replays are
-// cached in DIR/dem-runs, shared by the stages, so a rerun after an interruption only computes what is missing.
-#include <cstdlib>
-#include <fstream>
+// rstdem run --config RUN.ini --out DIR: the main job (run/main_job.hpp) from a run config's [run] section
+// (docs/run.md).
+#include <atomic>
 #include <iostream>
 #include <sstream>
 
 #include <boost/program_options.hpp>
-#include <nlohmann/json.hpp>
 
-#include "rstdem/common/error.hpp"
+#include "analyse_options.hpp"
 #include "rstdem/common/ini.hpp"
-#include "rstdem/pipeline/cli/commands.hpp"
+#include "rstdem/dem/scenarios/shear_cell.hpp"
+#include "rstdem/pipeline/run/main_job.hpp"
 
 namespace rstdem::pipeline {
 namespace po = boost::program_options;
 namespace fs = std::filesystem;
-using nlohmann::json;
 
 namespace {
+std::atomic<bool> g_run_interrupt{false};
+extern "C" void run_on_signal(int) { g_run_interrupt.store(true); }
+
 std::vector<std::string> words(const std::string& s) {
   std::vector<std::string> w;
   std::istringstream in(s);
   for (std::string t; in >> t;) w.push_back(t);
   return w;
-}
-
-int call(const std::string& name, const std::vector<std::string>& args) {
-  for (const auto& c : commands()) {
-    if (c.name != name) continue;
-    std::vector<std::string> store = {"rstdem " + name};
-    store.insert(store.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& s : store) argv.push_back(s.data());
-    argv.push_back(nullptr);
-    std::cout << "\n== rstdem " << name;
-    for (const auto& a : args) std::cout << " " << a;
-    std::cout << std::endl;
-    const int rc = c.run(int(store.size()), argv.data());
-    if (rc != 0) throw std::runtime_error("stage '" + name + "' failed (exit " + std::to_string(rc) + ")");
-    return rc;
-  }
-  throw std::logic_error("no command " + name);
 }
 
 po::options_description run_schema() {
@@ -97,79 +79,38 @@ int cmd_run(int argc, char** argv) {
     cfg.fail("run.calibration", "'" + calibration + "' is not one of: gp, lm, none");
   std::vector<std::string> tests = rels("run.tests");
   if (tests.empty()) tests = measured;
-  std::vector<std::string> model_args = {"--model", "dem:" + model};
-  for (const auto& f : words(cfg.get<std::string>("run.free"))) model_args.insert(model_args.end(), {"--free", f});
-  if (cfg.get<int>("run.budget") > 0) model_args.insert(model_args.end(), {"--budget", std::to_string(cfg.get<int>("run.budget"))});
-  if (cfg.get<int>("run.model_seeds") >= 0)
-    model_args.insert(model_args.end(), {"--model-seeds", std::to_string(cfg.get<int>("run.model_seeds"))});
-  model_args.insert(model_args.end(), overrides.begin(), overrides.end());
 
-  const fs::path o = fs::absolute(out);
-  fs::create_directories(o);
-  // one DEM cache for all stages (identical replays are computed once; a rerun resumes)
-  ::setenv("RSTDEM_DEM_CACHE", (o / "dem-runs").c_str(), 1);
-
-  std::vector<std::string> a = measured;
-  a.insert(a.end(), {"--out", (o / "analysis").string()});
-  for (const auto& w : words(cfg.get<std::string>("run.analyse_args"))) a.push_back(w);
-  call("analyse", a);
-
-  json params = json::object();
-  if (calibration != "none") {
-    std::vector<std::string> c = {"--measured", (o / "analysis").string(), "--out", (o / "calibration").string(), "--method", calibration};
-    // lm named in the run config is an explicit choice: pass the DEM refusal's override (model_spec.hpp)
-    if (calibration == "lm") c.push_back("--force-lm");
-    c.insert(c.end(), model_args.begin(), model_args.end());
-    call("calibrate", c);
-    std::ifstream in(o / "calibration" / "calibration.json");
-    const json cj = json::parse(in);
-    for (const auto& p : cj.at("parameters")) params[p.at("name").get<std::string>()] = p.at("value").get<double>();
+  MainJobOptions job;
+  job.out = out;
+  // analyse_args are `rstdem analyse` options: read by its own parser (a bad one names the option)
+  std::vector<std::string> analyse_args = measured;
+  analyse_args.insert(analyse_args.end(), {"--out", (fs::path(out) / "analysis").string()});
+  for (const auto& w : words(cfg.get<std::string>("run.analyse_args"))) analyse_args.push_back(w);
+  std::optional<AnalyseStageOptions> a;
+  try {
+    a = cli::parse_analyse(analyse_args);
+  } catch (const std::exception& e) {
+    cfg.fail("run.analyse_args", e.what());
   }
-
-  std::vector<std::string> r = {"--config", model, "--out", (o / "replay").string(), "--quiet", "--test"};
-  r.insert(r.end(), tests.begin(), tests.end());
-  if (cfg.get<int>("run.vtk_every") > 0) r.insert(r.end(), {"--vtk-every", std::to_string(cfg.get<int>("run.vtk_every"))});
-  r.insert(r.end(), overrides.begin(), overrides.end());
-  for (const auto& [k, v] : params.items()) {
-    std::ostringstream os;
-    os.precision(17);
-    os << v.get<double>();
-    r.insert(r.end(), {"--" + k, os.str()});
+  if (!a) cfg.fail("run.analyse_args", "--help is not an analysis option");
+  job.analyse = *a;
+  job.model_config = model;
+  job.model_overrides = overrides;
+  job.model.free = words(cfg.get<std::string>("run.free"));
+  job.model.budget = cfg.get<int>("run.budget");
+  job.model.model_seeds = cfg.get<int>("run.model_seeds");
+  job.calibration = calibration;
+  job.tests.assign(tests.begin(), tests.end());
+  job.vtk_every = cfg.get<int>("run.vtk_every");
+  job.diagnose = cfg.get<bool>("run.diagnose");
+  job.interrupt = &g_run_interrupt;
+  job.on_signal = run_on_signal;
+  try {
+    run_main_job(job);
+  } catch (const dem::scenarios::Interrupted& e) {
+    std::cerr << "run: replay " << e.what() << "; rerun the same command to resume\n";
+    return 130;
   }
-  call("replay", r);
-  call("compare", {"--measured", (o / "analysis").string(), "--model", (o / "replay").string(), "--out", (o / "compare").string()});
-
-  if (cfg.get<bool>("run.diagnose")) {
-    std::vector<std::string> d = {"--measured", (o / "analysis").string(), "--out", (o / "diagnosis").string()};
-    d.insert(d.end(), model_args.begin(), model_args.end());
-    call("diagnose", d);
-  }
-
-  const fs::path rep = o / "report";
-  fs::create_directories(rep);
-  for (const auto& [from, name] : std::vector<std::pair<fs::path, std::string>>{
-           {o / "analysis" / "summary.json", "summary.json"}, {o / "analysis" / "qc.csv", "qc.csv"},
-           {o / "analysis" / "points.csv", "points.csv"}, {o / "compare" / "comparison.csv", "comparison.csv"},
-           {o / "calibration" / "calibration.json", "calibration.json"}, {o / "diagnosis" / "diagnosis.json", "diagnosis.json"}})
-    if (fs::exists(from)) fs::copy_file(from, rep / name, fs::copy_options::overwrite_existing);
-  if (fs::exists(o / "replay" / "summary.json"))  // its "shear_bands" (the report's shear-band section)
-    fs::copy_file(o / "replay" / "summary.json", rep / "replay_summary.json", fs::copy_options::overwrite_existing);
-  if (fs::exists(o / "replay" / "vtk")) {
-    fs::remove_all(rep / "vtk");
-    fs::copy(o / "replay" / "vtk", rep / "vtk", fs::copy_options::recursive);
-  }
-  std::vector<std::string> rp = {"--in", rep.string()};
-  std::vector<std::string> curves;
-  if (fs::exists(o / "replay" / "curves"))
-    for (const auto& e : fs::directory_iterator(o / "replay" / "curves")) curves.push_back(e.path().string());
-  std::sort(curves.begin(), curves.end());
-  if (curves.size() > 6) curves.resize(6);
-  if (!curves.empty()) {
-    rp.push_back("--model-curves");
-    rp.insert(rp.end(), curves.begin(), curves.end());
-  }
-  call("report", rp);
-  std::cout << "\nrun finished: report at " << (rep / "report.html").string() << "\n";
   return 0;
 }
 

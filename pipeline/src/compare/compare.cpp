@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
 #include <sstream>
 #include <stdexcept>
 
@@ -249,6 +250,17 @@ void write_comparison(const Comparison& c, const std::filesystem::path& out, con
       << (r.model ? num(r.normalised_residual) : "") << ','
       << (r.outside_ci80 ? (*r.outside_ci80 ? "1" : "0") : "") << ',' << o(r.moisture_wt_pct) << '\n';
   }
+}
+
+Comparison compare_stage(const std::filesystem::path& measured, const std::filesystem::path& model,
+                         const std::filesystem::path& out_dir) {
+  const auto c = compare_summaries(read_summary(measured), read_summary(model));
+  write_comparison(c, out_dir, {{"tool", "rstdem compare"}, {"measured", measured.string()}, {"model", model.string()}});
+  std::cout << "shear points: " << c.shear.n << " matched, " << c.unmatched_measured.size()
+            << " measured rows without model value; RMSE " << c.shear.rmse << " Pa, NRMSE " << c.shear.nrmse
+            << ", outside 80 % CI " << c.shear.n_outside_ci80 << "/" << c.shear.n_ci80 << "\n";
+  for (const auto& u : c.unmatched_measured) std::cout << "  unmatched: " << u << "\n";
+  return c;
 }
 
 }  // namespace rstdem::pipeline

@@ -107,6 +107,14 @@ void require_replayable(const std::vector<MeasuredPoint>& pts, const std::string
                                "measured stress (give consolidation_stress_Pa in the exports' metadata or the points table)");
 }
 
+void require_fit_points(const std::vector<MeasuredPoint>& pts, const std::filesystem::path& measured) {
+  const auto file = std::filesystem::is_directory(measured) ? measured / "summary.json" : measured;
+  if (pts.empty())
+    throw std::invalid_argument(file.string() + ": shear_points: no measured shear points (every trial excluded? see "
+                                "qc.csv there)");
+  require_replayable(pts, file.string());
+}
+
 AnalysisSummary read_summary(const std::filesystem::path& p) {
   const auto file = std::filesystem::is_directory(p) ? p / "summary.json" : p;
   std::ifstream in(file);

@@ -272,20 +272,7 @@ enum class AfterForces : std::uint8_t {
 };
 
 namespace detail {
-/// The neighbour search's cell grid (System::rebuild_neighbours): cells of at least the list cutoff from lo.
-struct CellGrid {
-  Vec3 lo;
-  double inv_cell = 1.0;
-  int n[3] = {1, 1, 1};
-  void coords(const Vec3& x, int c[3]) const {
-    for (int d = 0; d < 3; ++d) c[d] = std::clamp(static_cast<int>((x[d] - lo[d]) * inv_cell), 0, n[d] - 1);
-  }
-  int cell(const Vec3& x) const {
-    int c[3];
-    coords(x, c);
-    return (c[2] * n[1] + c[1]) * n[0] + c[0];
-  }
-};
+struct CellGrid;  // the neighbour search's cell grid (dem/src/cell_grid.hpp)
 }  // namespace detail
 
 class System {

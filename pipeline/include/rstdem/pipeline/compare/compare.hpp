@@ -69,6 +69,11 @@ nlohmann::json to_json(const Comparison& c);
 /// empty when not given).
 void write_comparison(const Comparison& c, const std::filesystem::path& out_dir, const nlohmann::json& provenance = {});
 
+/// The compare stage (`rstdem compare`, `rstdem run`): both analysis folders' summary.json compared point by point,
+/// written to out_dir, and the headline (matched points, RMSE, NRMSE, outside the 80 % CI) printed.
+Comparison compare_stage(const std::filesystem::path& measured, const std::filesystem::path& model,
+                         const std::filesystem::path& out_dir);
+
 /// Condition label used in comparison.csv, e.g. "t0.5h_pre4000Pa_sh1600Pa".
 std::string condition_label(double t_h, double sigma_pre_Pa, double sigma_sh_Pa);
 

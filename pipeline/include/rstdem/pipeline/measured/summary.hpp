@@ -67,6 +67,9 @@ struct AnalysisSummary {
 /// Refuses points a replay cannot honour: a stored point (consolidation_time_h > 0) whose storage stress the
 /// analysis did not give. `source` names the summary in the message.
 void require_replayable(const std::vector<MeasuredPoint>& pts, const std::string& source);
+/// What a fit needs of the summary in `measured` (a folder of `rstdem analyse` or its summary.json): at least one
+/// shear point (the message points at qc.csv when every trial was excluded), each replayable.
+void require_fit_points(const std::vector<MeasuredPoint>& pts, const std::filesystem::path& measured);
 
 /// Reads DIR/summary.json (or the file itself). Shear points whose mean is null are skipped with a warning.
 AnalysisSummary read_summary(const std::filesystem::path& dir_or_file);

@@ -102,6 +102,9 @@ struct ReplayResult {
 /// Replays every condition; see the file comment. Throws dem::scenarios::Interrupted when `interrupt` is raised.
 ReplayResult replay(const std::string& config_path, const std::vector<std::string>& overrides, const ReplayPlan& plan,
                     const ReplayOptions& options);
+/// The console table of a replay (test id, sigma_sh, tau_sh, tau_pre, rho_b, inertial number, steady, peak), the
+/// threads' mixing shares, the warnings (stderr) and where the results are.
+void print_replay_table(const ReplayResult& r, const std::filesystem::path& out_dir);
 
 /// The config override a condition's moisture content becomes (the liquid-bridge model's water content).
 inline constexpr const char* kMoistureOverride = "--contact.liquid_bridge.moisture_wt_pct";

@@ -1,24 +1,21 @@
 #pragma once
-// --model for calibrate, diagnose, synth and run (private to the CLI): the analytic stand-in or the DEM replay.
-//   --model analytic:FILE     FILE = {"parameters": {key: value}, "free": [{"name", "unit", "lower", "upper", "log_scale"}]}
-//   --model dem:CONFIG        (or just CONFIG.ini) the DEM replay of the scenario config; `--section.key VALUE`
-//                             overrides on the command line apply to every replay
-//   --model liggghts:CONFIG_OR_DECK  the same runs in LIGGGHTS (an exported deck per run, --liggghts-ranks N)
-//   --free KEY:LOWER:UPPER[:log]   free parameters (repeatable; default: the model's own default set)
+// The model a fit runs against (calibrate, diagnose, synth, run; the --model option, cli/model_options.hpp): the
+// analytic stand-in or the DEM replay.
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include <boost/program_options.hpp>
+#include <nlohmann/json.hpp>
 
 #include "rstdem/pipeline/compare/compare.hpp"
 #include "rstdem/pipeline/model/dem_evaluator.hpp"
 #include "rstdem/pipeline/diagnose/effects.hpp"
 #include "rstdem/pipeline/model/evaluator.hpp"
 
-namespace rstdem::pipeline::cli {
+namespace rstdem::pipeline {
 
+/// What --model, --free, --budget, ... said (cli/model_options.hpp).
 struct ModelArgs {
   std::string model;
   std::vector<std::string> free;
@@ -28,9 +25,8 @@ struct ModelArgs {
   bool force_lm = false;    // allow least squares through the DEM (refused by default: require_smooth_model)
   int liggghts_ranks = 1;   // --model liggghts:...: MPI ranks per LIGGGHTS run
   double settle_travel_factor = 3.0;  // DEM: adaptive preshear (DemEvaluatorOptions::settle_travel_factor)
+  std::filesystem::path cache_dir;    // DEM run cache shared by stages (empty: RSTDEM_DEM_CACHE, else out/dem-runs)
 };
-
-void add_model_options(boost::program_options::options_description& opts, ModelArgs& a);
 
 struct ModelSpec {
   std::unique_ptr<ModelEvaluator> ev;
@@ -41,18 +37,24 @@ struct ModelSpec {
   std::string label;
   int model_seeds = 0;
   std::size_t gp_budget = 40;
+  bool force_lm = false;               // --force-lm: least squares through the DEM allowed
 };
 
 /// Least squares (LM) on finite differences needs a smooth response; a DEM replay's response is chaotic at the
 /// packing scale (a 1e-4 change of friction moved tau_sh by 13 % in fast.ini, docs/calibration.md), so LM through
 /// the DEM is refused unless --force-lm. `what` names the option, e.g. "--method lm".
-void require_smooth_model(const ModelSpec& spec, const ModelArgs& a, const std::string& what);
+void require_smooth_model(const ModelSpec& spec, const std::string& what);
 
-/// `out` hosts the DEM run cache (out/dem-runs) unless RSTDEM_DEM_CACHE names a shared one.
+/// `out` hosts the DEM run cache (out/dem-runs) unless a.cache_dir or RSTDEM_DEM_CACHE names a shared one.
 ModelSpec load_model(const ModelArgs& a, const std::vector<std::string>& overrides, const std::filesystem::path& out);
 
 /// DEM: estimates the model's relative packing scatter over `spec.model_seeds` seeds at the base parameters and
 /// sets model_std_Pa = scatter x mean on every point (no-op for the analytic model or seeds < 2). Returns it.
 double apply_model_scatter(ModelSpec& spec, std::vector<MeasuredPoint>& pts);
 
-}  // namespace rstdem::pipeline::cli
+/// DEM run health for calibration.json / diagnosis.json ("dem_runs": distinct replays, reruns with the longer
+/// preshear travel, still unsettled ones, stress stages off target, replays without a peak), with a warning on
+/// stderr for the unsettled and off-target ones. No-op for the analytic model.
+void add_dem_runs(const ModelSpec& m, nlohmann::json& j);
+
+}  // namespace rstdem::pipeline

@@ -1,4 +1,4 @@
-#include "model_spec.hpp"
+#include "rstdem/pipeline/model/model_spec.hpp"
 
 #include <cstdlib>
 #include <fstream>
@@ -13,33 +13,11 @@
 
 #include "rstdem/pipeline/liggghts/deck.hpp"
 
-namespace rstdem::pipeline::cli {
-namespace po = boost::program_options;
+namespace rstdem::pipeline {
 using nlohmann::json;
 
-void add_model_options(po::options_description& opts, ModelArgs& a) {
-  opts.add_options()("model", po::value(&a.model),
-                     "analytic:FILE (closed-form stand-in) | dem:CONFIG or CONFIG.ini (DEM replay; `--section.key VALUE` "
-                     "overrides apply to every replay) | liggghts:CONFIG_OR_DECK (each run an exported LIGGGHTS deck, "
-                     "docs/liggghts.md; DECK = a folder of rstdem export liggghts: its config and overrides)")(
-      "liggghts-ranks", po::value(&a.liggghts_ranks)->default_value(1),
-      "liggghts model: MPI ranks per LIGGGHTS run (mpirun -np N)")(
-      "free", po::value(&a.free)->composing(), "free parameter KEY:LOWER:UPPER[:log] (repeatable; default: friction "
-                                                "and surface energy)")(
-      "jobs,j", po::value(&a.jobs), "DEM: replay groups run concurrently (default: number of cores)")(
-      "settle-travel-factor", po::value(&a.settle_travel_factor)->default_value(3.0),
-      "DEM: a replay whose preshear does not settle within procedure.preshear_max_displacement_m is replayed with "
-      "the limit times this factor; one that still does not settle is left out of the fits with its reason (1 = no "
-      "rerun)")(
-      "model-seeds", po::value(&a.model_seeds),
-      "DEM: seeds used to measure the model's packing scatter, added to the weights (default 3; 0 = none)")(
-      "budget", po::value(&a.budget), "GP calibration: model evaluations per fit (default: analytic 40, DEM 14)")(
-      "force-lm", po::bool_switch(&a.force_lm), "allow least squares (lm) through the DEM replay, whose chaotic "
-                                                 "response defeats finite differences (refused otherwise)");
-}
-
-void require_smooth_model(const ModelSpec& spec, const ModelArgs& a, const std::string& what) {
-  if (!spec.dem || a.force_lm) return;
+void require_smooth_model(const ModelSpec& spec, const std::string& what) {
+  if (!spec.dem || spec.force_lm) return;
   throw std::invalid_argument(what + " on the DEM model: least squares steps on finite differences, and a DEM "
                               "replay's response is chaotic at the packing scale (neighbouring parameter sets give "
                               "misfits that differ several-fold), so it stalls or follows noise. Use the GP "
@@ -107,7 +85,7 @@ ModelSpec load_model(const ModelArgs& a, const std::vector<std::string>& overrid
       }
     }
     const char* cache = std::getenv("RSTDEM_DEM_CACHE");
-    o.work_dir = cache && *cache ? std::filesystem::path(cache) : out / "dem-runs";
+    o.work_dir = !a.cache_dir.empty() ? a.cache_dir : cache && *cache ? std::filesystem::path(cache) : out / "dem-runs";
     o.jobs = a.jobs;
     if (!(a.settle_travel_factor >= 1.0)) throw std::invalid_argument("--settle-travel-factor must be >= 1");
     o.settle_travel_factor = a.settle_travel_factor;
@@ -128,6 +106,7 @@ ModelSpec load_model(const ModelArgs& a, const std::vector<std::string>& overrid
     m.free = ParameterSpace(m.free.specs());  // validates the bounds
   }
   if (a.model_seeds >= 0) m.model_seeds = a.model_seeds;
+  m.force_lm = a.force_lm;
   return m;
 }
 
@@ -140,4 +119,20 @@ double apply_model_scatter(ModelSpec& m, std::vector<MeasuredPoint>& pts) {
   return rel;
 }
 
-}  // namespace rstdem::pipeline::cli
+void add_dem_runs(const ModelSpec& m, json& j) {
+  if (!m.dem) return;
+  const std::size_t bad = m.dem->runs_preshear_not_steady(), off = m.dem->runs_stress_off_target();
+  j["dem_runs"] = {{"distinct", m.dem->distinct_runs()}, {"preshear_rerun", m.dem->runs_preshear_rerun()},
+                   {"preshear_not_steady", bad}, {"stress_off_target", off}, {"without_peak", m.dem->runs_without_peak()},
+                   {"preshear_travel_limit_m", m.dem->preshear_travel_limit_m()},
+                   {"settle_travel_factor", m.dem->settle_travel_factor()}};
+  if (off)
+    std::cerr << "warning: in " << off << " of " << m.dem->distinct_runs() << " DEM replays the lid servo did not hold a "
+              << "target normal stress where tau is read (their tau belongs to another normal stress)\n";
+  if (bad)
+    std::cerr << "warning: " << bad << " of " << m.dem->distinct_runs() << " DEM replays did not reach a steady preshear "
+              << "even with the longer travel limit; their evaluations were left out of the fits (see the [dem] lines "
+              << "and \"excluded_evaluations\"; docs/calibration.md, Limits)\n";
+}
+
+}  // namespace rstdem::pipeline
