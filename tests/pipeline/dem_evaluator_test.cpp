@@ -90,3 +90,36 @@ TEST(DemEvaluator, ALoneGroupOnTwoCoresRunsThreadedWithTheSameBitsAndCacheEntry)
   for (const auto& e : fs::directory_iterator(d / "two" / "dem-runs")) ids_b.push_back(e.path().filename().string());
   EXPECT_EQ(ids_a, ids_b);
 }
+
+// With consolidation.method = during the storage times of a preshear stress branch from one preshear: a time yield
+// locus (0 h and 0.5 h at 8611 Pa) is one run, not one per storage time, and its values are bit for bit those of
+// the times evaluated one at a time (docs/replay.md, "Branching"). With "after" each time is a run of its own.
+TEST(DemEvaluator, StorageTimesOfOnePreshearShareOneRunWithTheBitsOfSeparateRuns) {
+  const fs::path d = rstdem::test::fresh_dir("dem_eval_shared_preshear");
+  std::vector<TestCondition> both;
+  for (double t : {0.0, 0.5})
+    for (TestCondition c : locus()) {
+      c.consolidation_time_h = t;
+      c.storage_stress_Pa = 8611.0;
+      both.push_back(c);
+    }
+  const ParameterSet ageing{{"consolidation.ageing_gain", 0.5}};
+  DemReplayEvaluator shared(options(d / "shared", 0.03, 1.0));
+  const Evaluation all = shared.evaluate_full(ageing, both);
+  EXPECT_EQ(shared.distinct_runs(), 1u);
+  EXPECT_EQ(shared.n_runs(), 2u) << "the cost unit still counts a run per consolidation time";
+  DemReplayEvaluator apart(options(d / "apart", 0.03, 1.0));
+  const std::vector<TestCondition> now(both.begin(), both.begin() + 3), stored(both.begin() + 3, both.end());
+  const Evaluation e0 = apart.evaluate_full(ageing, now), e1 = apart.evaluate_full(ageing, stored);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(all.tau_sh_Pa[i], e0.tau_sh_Pa[i]) << both[i].label();
+    EXPECT_EQ(all.tau_sh_Pa[3 + i], e1.tau_sh_Pa[i]) << both[3 + i].label();
+  }
+  EXPECT_GT(all.tau_sh_Pa[4], all.tau_sh_Pa[1]) << "the ageing raised the stored strength";
+
+  DemEvaluatorOptions o = options(d / "after", 0.03, 1.0);
+  o.overrides[1] = "after";
+  DemReplayEvaluator after(o);
+  after.evaluate_full({}, both);
+  EXPECT_EQ(after.distinct_runs(), 2u);
+}

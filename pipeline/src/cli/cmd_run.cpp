@@ -9,6 +9,7 @@
 #include "analyse_options.hpp"
 #include "rstdem/common/ini.hpp"
 #include "rstdem/dem/scenarios/shear_cell.hpp"
+#include "rstdem/pipeline/diagnose/diagnose.hpp"
 #include "rstdem/pipeline/run/main_job.hpp"
 
 namespace rstdem::pipeline {
@@ -39,6 +40,8 @@ po::options_description run_schema() {
       "run.budget", po::value<int>()->default_value(0), "GP evaluations per fit (0: model default)")(
       "run.model_seeds", po::value<int>()->default_value(-1), "seeds for the model's packing scatter (-1: default)")(
       "run.diagnose", po::value<bool>()->default_value(true), "run the diagnosis")(
+      "run.max_changes", po::value<int>()->default_value(int(DiagnoseOptions{}.max_changes)),
+      "diagnose: changes accepted one after the other (rstdem diagnose --max-changes)")(
       "run.vtk_every", po::value<int>()->default_value(0), "VTK frames of the final replay every N samples (0: none)");
   return s;
 }
@@ -103,6 +106,8 @@ int cmd_run(int argc, char** argv) {
   job.tests.assign(tests.begin(), tests.end());
   job.vtk_every = cfg.get<int>("run.vtk_every");
   job.diagnose = cfg.get<bool>("run.diagnose");
+  if (cfg.get<int>("run.max_changes") < 1) cfg.fail("run.max_changes", "must be >= 1");
+  job.max_changes = std::size_t(cfg.get<int>("run.max_changes"));
   job.interrupt = &g_run_interrupt;
   job.on_signal = run_on_signal;
   try {

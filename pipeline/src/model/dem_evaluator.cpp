@@ -30,6 +30,7 @@ namespace fs = std::filesystem;
 namespace {
 constexpr const char* kMoistureKey = "contact.liquid_bridge.moisture_wt_pct";
 constexpr const char* kTravelKey = "procedure.preshear_max_displacement_m";
+constexpr const char* kMethodKey = "consolidation.method";
 
 std::string file_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -69,6 +70,7 @@ DemReplayEvaluator::DemReplayEvaluator(DemEvaluatorOptions options) : opt_(std::
   const auto schema = full_schema();
   const auto cfg = ini::Config::load(opt_.config_path, schema, opt_.overrides);
   config_files_ = cfg.files();
+  config_method_ = cfg.get<std::string>("consolidation.method");
   std::vector<std::string> keys;
   const ParameterSpace free = default_free();  // named: a range-for over a temporary's specs() would dangle
   for (const auto& q : free.specs()) keys.push_back(q.name);
@@ -192,7 +194,7 @@ void for_each_parallel(std::size_t n, unsigned jobs, F&& f) {
 struct DemReplayEvaluator::Group {
   std::vector<std::size_t> members;        ///< indices into the evaluation's conditions
   std::vector<TestCondition> conditions;   ///< the members' conditions (the run id covers them)
-  std::string key;                         ///< TestCondition::group_key()
+  std::string key;                         ///< the run key of make_groups_ (a TestCondition::group_key())
   std::vector<std::string> overrides;
   fs::path dir;
   ReplayPlan plan;
@@ -215,10 +217,22 @@ void DemReplayEvaluator::assign_dir_(Group& g, const std::string& config_hash) c
 std::vector<DemReplayEvaluator::Group> DemReplayEvaluator::make_groups_(const ParameterSet& full,
                                                                        const std::vector<TestCondition>& conditions,
                                                                        const std::string& config_hash) const {
+  // One run per replay group of replay(): the storage times and stresses of a preshear branch from its checkpoint
+  // (bit for bit the separate runs, docs/replay.md "Branching"), unless the consolidation time changes the
+  // parameters from the filling on (method "after"). LIGGGHTS decks keep one run per condition group.
+  auto run_key = [&](const TestCondition& c) {
+    const auto ov = override_map(overrides_for(full, c));
+    const auto m = ov.find(kMethodKey);
+    if (opt_.liggghts || (m != ov.end() ? m->second : config_method_) == "after") return c.group_key();
+    TestCondition shared = c;
+    shared.consolidation_time_h = 0.0;
+    shared.storage_stress_Pa = 0.0;
+    return shared.group_key();
+  };
   std::vector<Group> groups;
   std::map<std::string, std::size_t> index;
   for (std::size_t i = 0; i < conditions.size(); ++i) {
-    const auto key = conditions[i].group_key();
+    const auto key = run_key(conditions[i]);
     auto it = index.find(key);
     if (it == index.end()) it = index.emplace(key, groups.size()).first, groups.emplace_back().key = key;
     groups[it->second].members.push_back(i);

@@ -131,6 +131,7 @@ void run_main_job(const MainJobOptions& opt) {
     DiagnoseStageOptions d;
     d.measured = a.out;
     d.out = o / "diagnosis";
+    d.diagnose.max_changes = opt.max_changes;
     announce("diagnose", d.out);
     ModelSpec m = load_model(margs, opt.model_overrides, d.out);
     diagnose_stage(m, d);

@@ -118,6 +118,7 @@ class DemReplayEvaluator : public ModelEvaluator {
   std::size_t particles_ = 0;
   double travel_limit_m_ = 0.0;
   int config_threads_ = 1;  ///< simulation.threads of the config (after the overrides)
+  std::string config_method_ = "after";  ///< consolidation.method of the config (after the overrides)
   std::set<std::string> run_ids_, rerun_ids_, unsteady_ids_, off_target_ids_, no_peak_ids_;
 };
 

@@ -22,6 +22,7 @@ struct MainJobOptions {
   std::vector<std::filesystem::path> tests;     ///< plans replayed for the comparison and the report
   int vtk_every = 0;                            ///< VTK frames of the final replay every N samples (0: none)
   bool diagnose = true;
+  std::size_t max_changes = 2;                  ///< diagnose: changes accepted one after the other
   /// With both: SIGINT / SIGTERM call on_signal during the replay stage (which sets *interrupt; the replay stops at
   /// a checkpoint); the other stages keep the signals' previous handling (a DEM cache entry is written atomically).
   const std::atomic<bool>* interrupt = nullptr;
