@@ -51,6 +51,15 @@ TEST(DemEvaluator, APreshearCutShortIsReplayedWithTheLongerTravelAndSettles) {
   ASSERT_EQ(e0.excluded.size(), 3u);
   EXPECT_NE(e0.exclusion().find("not steady within 0.006 m travel"), std::string::npos) << e0.exclusion();
 
+  // kept (a small cell's choice): the same run, used, still counted
+  DemEvaluatorOptions keep = options(d, 0.006, 1.0);
+  keep.keep_unsettled = true;
+  DemReplayEvaluator kept(keep);
+  const Evaluation ek = kept.evaluate_full({}, locus());
+  EXPECT_EQ(ek.exclusion(), "");
+  EXPECT_EQ(kept.runs_preshear_not_steady(), 1u);
+  EXPECT_EQ(ek.tau_sh_Pa, e0.tau_sh_Pa) << "the same cached run";
+
   DemReplayEvaluator on(options(d, 0.006, 5.0));
   const Evaluation e1 = on.evaluate_full({}, locus());
   EXPECT_EQ(on.runs_preshear_rerun(), 1u);

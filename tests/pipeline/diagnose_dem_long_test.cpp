@@ -41,6 +41,11 @@ const std::string kStoredPlan =
 const std::string kFrictionFree = " --free material.static_friction:0.1:0.9";
 // DEM-size fits: 2 seeds for the packing scatter, 12 GP evaluations per fit
 const std::string kFit = " --model-seeds 2 --budget 12";
+// The stored-locus designs on tiny.ini (384 grains) with friction free up to 0.9: above about 0.5 the preshear tau
+// fluctuates beyond the steady-state criterion at any travel (of 23 reruns at 90 mm, 15 stayed unsettled), so a
+// rerun costs its travel again and exclusions thin the fits; these diagnoses use such replays, counted and warned
+// about (DemEvaluatorOptions::keep_unsettled), as a user of a small cell would.
+const std::string kSmallCell = " --settle-travel-factor 1 --keep-unsettled";
 
 json read_json(const fs::path& p) {
   std::ifstream in(p);
@@ -151,7 +156,7 @@ TEST(DiagnoseDem, HiddenAgeingOnOneStoredLocusTiesWithBridgesAndProposesTheSepar
   const fs::path d = fresh_dir("diag_dem_ageing");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
   const fs::path an = measured_with(d, " --effect ageing=0.8", kStoredPlan, "10%");
-  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kFrictionFree + " --out " +
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kSmallCell + kFrictionFree + " --out " +
                            (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
   const json j = read_json(d / "diag" / "diagnosis.json");
   const double noise = j.at("noise_nrmse").get<double>(), before = j.at("nrmse_free").get<double>();
@@ -190,7 +195,7 @@ TEST(DiagnoseDem, OneStoredLocusTiesPullOffWithAnotherCohesionAndProposesASepara
   const fs::path d = fresh_dir("diag_dem_tie");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
   const fs::path an = measured_with(d, kPullOff, kStoredPlan, "10%");
-  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kFrictionFree +
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kSmallCell + kFrictionFree +
                            " --out " + (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
   const json j = read_json(d / "diag" / "diagnosis.json");
   // One stored locus cannot tell a constant pull-off from the other cohesions: liquid bridges (storage-free, at the
@@ -241,7 +246,7 @@ TEST(DiagnoseDem, TheProposedInstantaneousLocusResolvesTheStoredLocusTie) {
   for (const auto& a : es.at("analyse_args")) args += " " + a.get<std::string>();
   ASSERT_EQ(run_rstdem("analyse " + (e / "synth").string() + " --out " + (e / "analysis").string() + args + " -q", e / "analyse.log"), 0)
       << slurp(e / "analyse.log");
-  ASSERT_EQ(run_rstdem("diagnose --measured " + (e / "analysis").string() + " --model " + kModel + kBase + kFit +
+  ASSERT_EQ(run_rstdem("diagnose --measured " + (e / "analysis").string() + " --model " + kModel + kBase + kFit + kSmallCell +
                            kFrictionFree + " --out " + (e / "diag").string(), e / "diag.log"), 0) << slurp(e / "diag.log");
   // The 0 h locus separates the pair it was proposed for: pull_off comes first and ageing is out of any tie.
   // Liquid bridges at the ambient moisture also add a cohesion independent of storage, so they may stay tied with
@@ -328,7 +333,7 @@ TEST(DiagnoseDem, HiddenAgeingOverStorageTimesRankedFirstWithFrictionAndSurfaceE
       "consolidation_stress_Pa = 8611\n";
   const std::string free = " --free material.static_friction:0.1:0.5 --free material.surface_energy_J_m2:0.05:1.5";
   const fs::path an = measured_with(d, " --effect ageing=0.8", plan, "10%");
-  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + free + " --out " +
+  ASSERT_EQ(run_rstdem("diagnose --measured " + an.string() + " --model " + kModel + kBase + kFit + kSmallCell + free + " --out " +
                            (d / "diag").string(), d / "diag.log"), 0) << slurp(d / "diag.log");
   const json j = read_json(d / "diag" / "diagnosis.json");
   ASSERT_GE(j.at("ranking").size(), 4u) << j.dump(2);

@@ -17,6 +17,9 @@ void add_model_options(po::options_description& opts, ModelArgs& a) {
       "DEM: a replay whose preshear does not settle within procedure.preshear_max_displacement_m is replayed with "
       "the limit times this factor; one that still does not settle is left out of the fits with its reason (1 = no "
       "rerun)")(
+      "keep-unsettled", po::bool_switch(&a.keep_unsettled),
+      "DEM: use a replay that did not settle (after the rerun) in the fits, counted and warned about, instead of "
+      "leaving it out (for small cells whose tau fluctuates beyond the steady-state criterion at any travel)")(
       "model-seeds", po::value(&a.model_seeds),
       "DEM: seeds used to measure the model's packing scatter, added to the weights (default 3; 0 = none)")(
       "budget", po::value(&a.budget), "GP calibration: model evaluations per fit (default: analytic 40, DEM 14)")(

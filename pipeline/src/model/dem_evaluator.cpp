@@ -367,7 +367,7 @@ std::vector<ReplayPoint> DemReplayEvaluator::run(const ParameterSet& full, const
       const auto it = by_id.find(conditions[i].label());
       if (it == by_id.end()) throw std::logic_error("DEM replay " + g.dir.string() + " lacks " + conditions[i].label());
       out[i] = *it->second;
-      if (excluded && !g.steady)
+      if (excluded && !g.steady && !opt_.keep_unsettled)
         (*excluded)[i] = "preshear of " + g.key + " not steady within " + shortest_number(g.travel_limit_m) +
                          " m travel (run " + g.dir.filename().string() + ")";
     }

@@ -89,6 +89,7 @@ ModelSpec load_model(const ModelArgs& a, const std::vector<std::string>& overrid
     o.jobs = a.jobs;
     if (!(a.settle_travel_factor >= 1.0)) throw std::invalid_argument("--settle-travel-factor must be >= 1");
     o.settle_travel_factor = a.settle_travel_factor;
+    o.keep_unsettled = a.keep_unsettled;
     auto ev = std::make_unique<DemReplayEvaluator>(o);
     m.dem = ev.get();
     m.registry = ev->registry();
@@ -125,11 +126,14 @@ void add_dem_runs(const ModelSpec& m, json& j) {
   j["dem_runs"] = {{"distinct", m.dem->distinct_runs()}, {"preshear_rerun", m.dem->runs_preshear_rerun()},
                    {"preshear_not_steady", bad}, {"stress_off_target", off}, {"without_peak", m.dem->runs_without_peak()},
                    {"preshear_travel_limit_m", m.dem->preshear_travel_limit_m()},
-                   {"settle_travel_factor", m.dem->settle_travel_factor()}};
+                   {"settle_travel_factor", m.dem->settle_travel_factor()}, {"unsettled_kept", m.dem->keeps_unsettled()}};
   if (off)
     std::cerr << "warning: in " << off << " of " << m.dem->distinct_runs() << " DEM replays the lid servo did not hold a "
               << "target normal stress where tau is read (their tau belongs to another normal stress)\n";
-  if (bad)
+  if (bad && m.dem->keeps_unsettled())
+    std::cerr << "warning: " << bad << " of " << m.dem->distinct_runs() << " DEM replays did not reach a steady preshear "
+              << "and were used in the fits (--keep-unsettled; see the [dem] lines; docs/calibration.md, Settled beds)\n";
+  else if (bad)
     std::cerr << "warning: " << bad << " of " << m.dem->distinct_runs() << " DEM replays did not reach a steady preshear "
               << "even with the longer travel limit; their evaluations were left out of the fits (see the [dem] lines "
               << "and \"excluded_evaluations\"; docs/calibration.md, Limits)\n";

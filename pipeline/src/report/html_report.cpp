@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "html_page.hpp"
+#include "rstdem/common/atomic_file.hpp"
 #include "rstdem/rst_analysis/io.hpp"
 
 namespace fs = std::filesystem;
@@ -421,13 +422,7 @@ ReportResult write_report(const ReportOptions& opt) {
   ReportResult r;
   r.file = opt.out.empty() ? opt.dir / "report.html" : opt.out;
   if (r.file.has_parent_path()) fs::create_directories(r.file.parent_path());
-  const fs::path tmp = r.file.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << page;
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, r.file);
+  write_file_atomically(r.file, page);
   r.figures = b.p.figures;
   r.sections_without_data = b.p.missing;
   return r;

@@ -49,6 +49,11 @@ struct DemEvaluatorOptions {
   /// same trajectory continued: the stage ends on travel, so the rerun repeats the first run bit for bit up to
   /// the old limit). A group that still does not settle is excluded from fits (Evaluation::excluded, with the
   /// travel in the reason). 1 = no rerun.
+  /// A replay still unsettled after the rerun (or with factor 1) is used in the fits, counted in
+  /// runs_preshear_not_steady() and warned about, instead of excluded: for a cell whose tau fluctuates more than
+  /// the steady-state criterion allows at any travel (a few hundred grains at high friction), where a rerun
+  /// costs its travel again without settling (docs/calibration.md, "Settled beds").
+  bool keep_unsettled = false;
   double settle_travel_factor = 3.0;
 };
 
@@ -90,6 +95,7 @@ class DemReplayEvaluator : public ModelEvaluator {
   /// The preshear travel limit of the config (after the overrides) [m].
   double preshear_travel_limit_m() const { return travel_limit_m_; }
   double settle_travel_factor() const { return opt_.settle_travel_factor; }
+  bool keeps_unsettled() const { return opt_.keep_unsettled; }
   /// Distinct runs in which the lid servo did not hold a target normal stress within the procedure's tolerance
   /// where tau is read (the replay's warnings): their tau belongs to another normal stress.
   std::size_t runs_stress_off_target() const { return off_target_ids_.size(); }

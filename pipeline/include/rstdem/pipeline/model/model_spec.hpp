@@ -25,6 +25,7 @@ struct ModelArgs {
   bool force_lm = false;    // allow least squares through the DEM (refused by default: require_smooth_model)
   int liggghts_ranks = 1;   // --model liggghts:...: MPI ranks per LIGGGHTS run
   double settle_travel_factor = 3.0;  // DEM: adaptive preshear (DemEvaluatorOptions::settle_travel_factor)
+  bool keep_unsettled = false;        // DEM: DemEvaluatorOptions::keep_unsettled
   std::filesystem::path cache_dir;    // DEM run cache shared by stages (empty: RSTDEM_DEM_CACHE, else out/dem-runs)
 };
 
