@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "render_fixtures.hpp"
+#include "rstdem/pipeline/calibrate/design.hpp"
 #include "rstdem/pipeline/model/dem_evaluator.hpp"
 
 namespace {
@@ -16,15 +17,8 @@ using namespace rstdem::pipeline;
 
 const std::string kModel = std::string(RSTDEM_DATA_DIR) + "/configs/tiny.ini";
 
-std::vector<TestCondition> locus() {
-  std::vector<TestCondition> cond;
-  for (double sh : {800.0, 1600.0, 3200.0}) {
-    TestCondition c;
-    c.sigma_sh_Pa = sh;
-    cond.push_back(c);
-  }
-  return cond;
-}
+// 800 / 1600 / 3200 Pa at 4 kPa preshear (calibrate/design.hpp)
+std::vector<TestCondition> locus() { return locus_design({0.0}, {4000.0}, {0.2, 0.4, 0.8}); }
 
 DemEvaluatorOptions options(const fs::path& dir, double travel_m, double factor) {
   DemEvaluatorOptions o;
