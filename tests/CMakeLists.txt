@@ -19,13 +19,17 @@ function(rstdem_test_executable target label)
     RSTDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     RSTDEM_BINARY="$<TARGET_FILE:rstdem>")
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${RSTDEM_TEST_MODULE})
-  # the DEM diagnoses are tens of minutes of replays each (the cross-engine one the longest); the rest seconds
+  # the DEM diagnoses are tens of minutes of replays each; the rest seconds. Their COST starts them first when ctest
+  # has no timings of its own yet (a fresh clone), so that the short tests fill the other cores beside them
+  # instead of one long test running alone at the end.
   if(label STREQUAL "dem_long")
     set(timeout 3000)
+    set(cost 1000)
   else()
     set(timeout 1800)
+    set(cost 0)
   endif()
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT ${timeout} LABELS ${label})
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT ${timeout} LABELS ${label} COST ${cost})
   if(TARGET rstdem)
     add_dependencies(${target} rstdem)
   endif()

@@ -79,6 +79,35 @@ TEST(SweepCli, LocalPoolWritesStoreAndCsvAndResumes) {
   EXPECT_NE(out.find("bad.csv:2"), std::string::npos) << out;
 }
 
+// A plan's moisture levels are conditions of their own (the analytic stand-in's liquid bridges depend on them):
+// a dried and a humid locus give two columns each, with different strengths at the same stresses.
+TEST(SweepCli, TheMoistureLevelsOfATestPlanAreSweptAsConditionsOfTheirOwn) {
+  Fixture f;
+  std::ofstream(f.dir / "w.ini") << "[plan]\nname = w\nsigma_pre_Pa = 4000\nsigma_sh_Pa = 1600\nmoisture_wt_pct = 0 3\n";
+  std::ofstream(f.dir / "one.ini") << "[sweep]\nname = one\n[vary]\ncontact.liquid_bridge.surface_tension_N_m = 0.07\n";
+  std::string out;
+  ASSERT_EQ(sh(std::string(RSTDEM_BINARY) + " sweep --plan " + (f.dir / "one.ini").string() + " --model analytic: --test " +
+                   (f.dir / "w.ini").string() + " --out " + (f.dir / "w").string() + " -q", &out), 0) << out;
+  const auto csv = lines(slurp(f.dir / "w" / "sweep.csv"));
+  ASSERT_EQ(csv.size(), 2u) << slurp(f.dir / "w" / "sweep.csv");
+  auto cells = [](const std::string& line) {  // every cell, the empty error column at the end too
+    std::vector<std::string> v(1);
+    for (char ch : line)
+      if (ch == ',') v.emplace_back();
+      else v.back().push_back(ch);
+    return v;
+  };
+  const auto head = cells(csv[0]), row = cells(csv[1]);
+  ASSERT_EQ(head.size(), row.size()) << csv[0] << "\n" << csv[1];
+  std::vector<double> tau_sh;
+  for (std::size_t k = 0; k < head.size(); ++k)
+    if (head[k].rfind("tau_sh_Pa:", 0) == 0) tau_sh.push_back(std::stod(row[k]));
+  ASSERT_EQ(tau_sh.size(), 2u) << csv[0];
+  EXPECT_NE(csv[0].find("_w0wt"), std::string::npos) << csv[0];
+  EXPECT_NE(csv[0].find("_w3wt"), std::string::npos) << csv[0];
+  EXPECT_NE(tau_sh[0], tau_sh[1]) << "dried and humid at the same stresses\n" << csv[1];
+}
+
 TEST(SweepCli, MpiRunWithTwoRanksGivesTheLocalCsv) {
   if (sh("command -v mpirun") != 0) GTEST_SKIP() << "mpirun not on PATH (scripts/setup installs openmpi-bin)";
   Fixture f;

@@ -2,15 +2,17 @@
 // (plan replicates from seed 6: packings other than the 1-5 of bench/diagnosis.sh, whose figures are in
 // docs/validation.md "The diagnosis cells") at every sigma_sh of the thesis plans (400 / 800 / 1600 / 3200 Pa after
 // 4 kPa), each preshear settled, and tau_sh's relative std between the seeds at most 3 % at every level. About 3
-// minutes on 2 threads.
+// minutes on 2 threads; the engine's threads are this test process' share of the cores (scripts/test).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <string>
 #include <vector>
 
+#include "rstdem/common/cores.hpp"
 #include "rstdem/pipeline/replay/replay.hpp"
 #include "scratch.hpp"
 
@@ -25,7 +27,7 @@ TEST(TrustedCell, PackingScatterIsAtMostThreePercentAtEverySigmaShOfTheThesisPla
   pipeline::ReplayOptions opt;
   opt.out_dir = d / "replay";
   opt.progress = false;
-  const auto r = pipeline::replay(std::string(RSTDEM_DATA_DIR) + "/configs/trusted.ini", {"--simulation.threads", "2", "--simulation.seed", "6"},
+  const auto r = pipeline::replay(std::string(RSTDEM_DATA_DIR) + "/configs/trusted.ini", {"--simulation.threads", std::to_string(rstdem::available_cores()), "--simulation.seed", "6"},
                                   pipeline::read_plan(d / "plan.ini"), opt);
   ASSERT_EQ(r.points.size(), 20u);
   std::map<double, std::vector<double>> tau;

@@ -4,24 +4,17 @@
 
 #include <atomic>
 #include <csignal>
-#include <charconv>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <iostream>
-#include <memory>
-#include <set>
-#include <sstream>
 
 #include <boost/program_options.hpp>
-#include <nlohmann/json.hpp>
 
 #include "rstdem/pipeline/model/analytic_evaluator.hpp"
-#include "rstdem/common/text.hpp"
 #include "rstdem/common/ini.hpp"
 #include "rstdem/common/leak_check.hpp"
-#include "rstdem/pipeline/replay/replay.hpp"
 #include "rstdem/pipeline/sweep/sweep.hpp"
+#include "rstdem/pipeline/sweep/tasks.hpp"
 
 namespace rstdem::pipeline {
 namespace po = boost::program_options;
@@ -31,71 +24,11 @@ namespace {
 std::atomic<bool> g_sweep_interrupt{false};
 extern "C" void sweep_on_signal(int) { g_sweep_interrupt.store(true); }
 
-// A content fingerprint, so that the store refuses to mix results of an edited model/config/test plan.
-std::string file_fingerprint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot open " + path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  const std::uint64_t h = fnv1a_64(ss.str());
-  char b[24];
-  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
-  return path + "#" + b;
-}
-
 // Launchers that start ranks: OpenMPI's mpirun (OMPI_*), PMI/PMIx (srun, MPICH hydra).
 bool launched_by_mpi() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
     if (std::getenv(v)) return true;
   return false;
-}
-
-
-// Replay conditions -> evaluator conditions (replicates collapse: the analytic stand-in is deterministic).
-std::vector<TestCondition> to_conditions(const ReplayPlan& plan, bool collapse_replicates) {
-  std::vector<TestCondition> out;
-  std::set<std::string> labels;
-  for (const auto& rc : plan.conditions) {
-    TestCondition c;
-    c.consolidation_time_h = rc.consolidation_time_h;
-    c.sigma_pre_Pa = rc.sigma_pre_Pa;
-    c.sigma_sh_Pa = rc.sigma_sh_Pa;
-    if (rc.consolidation_stress_Pa > 0) c.storage_stress_Pa = rc.consolidation_stress_Pa;
-    if (collapse_replicates && !labels.insert(c.label()).second) continue;
-    out.push_back(c);
-  }
-  return out;
-}
-
-SweepTask dem_task(const std::string& config, const std::vector<std::string>& base_overrides, const ReplayPlan& tests,
-                   const fs::path& work_dir) {
-  return [=](const RunSpec& spec) {
-    std::vector<std::string> ov = base_overrides;
-    for (const auto& [k, v] : spec.parameters) {
-      ov.push_back("--" + k);
-      ov.push_back(shortest_number(v));
-    }
-    ReplayOptions opt;
-    opt.out_dir = work_dir / spec.run_id;  // the replay's own checkpoints resume a run that was in flight
-    opt.progress = false;
-    opt.interrupt = &g_sweep_interrupt;
-    const ReplayResult r = replay(config, ov, tests, opt);
-    RunResult out;
-    std::string missing;
-    for (const ReplayPoint& p : r.points) {
-      const std::string& id = p.condition.test_id;
-      if (p.tau_sh_Pa) out.outputs["tau_sh_Pa:" + id] = *p.tau_sh_Pa;
-      else missing += (missing.empty() ? "" : "; ") + id + (p.failures.empty() ? "" : " (" + p.failures.front() + ")");
-      if (p.tau_pre_Pa) out.outputs["tau_pre_Pa:" + id] = *p.tau_pre_Pa;
-      out.outputs["steady_state_reached:" + id] = p.steady_state_reached ? 1.0 : 0.0;
-      out.outputs["peak_found:" + id] = p.peak_found ? 1.0 : 0.0;
-    }
-    if (!missing.empty()) {
-      out.status = RunStatus::failed;
-      out.error = "no tau_sh for " + missing;
-    }
-    return out;
-  };
 }
 
 int sweep_main(int argc, char** argv, int rank) {
@@ -113,7 +46,7 @@ int sweep_main(int argc, char** argv, int rank) {
       "130: interrupted. See docs/sweep.md");
   opts.add_options()("help,h", "this help")("plan,p", po::value(&plan_path), "sweep plan (CSV or INI)")(
       "out,o", po::value(&out), "output folder (sweep.h5, sweep.csv; DEM: work/<run_id>/)")(
-      "jobs,j", po::value(&jobs), "local worker threads (default: number of cores; ignored under MPI)")(
+      "jobs,j", po::value(&jobs), "local worker threads (default: the cores this process may use, or RSTDEM_CORES; ignored under MPI)")(
       "retry-failed", po::bool_switch(&retry), "rerun runs stored as failed")(
       "model,m", po::value(&model), "analytic:FILE: the analytic stand-in evaluator (docs/calibration.md)")(
       "config,c", po::value(&config), "DEM scenario config: each run is a DEM replay (docs/replay.md)")(
@@ -128,56 +61,28 @@ int sweep_main(int argc, char** argv, int rank) {
   quiet = vm.count("quiet") > 0;
   if (plan_path.empty() || out.empty() || tests.empty() || model.empty() == config.empty())
     throw std::runtime_error("need --plan, --out, --test and exactly one of --model analytic:FILE or --config C");
-  const std::vector<fs::path> test_paths(tests.begin(), tests.end());
-  const ReplayPlan test_plan = load_tests(test_paths);
-  std::string test_ids;
-  for (const auto& t : tests) test_ids += " " + file_fingerprint(t);
-
   SweepOptions opt;
   opt.jobs = jobs;
   opt.retry_failed = retry;
   opt.progress = !quiet;
   opt.interrupt = &g_sweep_interrupt;
-  SweepTask task;
-  std::vector<TestCondition> conditions;
-  const fs::path out_dir(out);
+  SweepJob job;
   if (!model.empty()) {
     const std::string prefix = "analytic:";
     if (model.rfind(prefix, 0) != 0) throw std::runtime_error("--model: expected analytic:FILE");
     if (!overrides.empty()) throw std::runtime_error("unknown option " + overrides.front() + " (overrides need --config)");
-    const std::string file = model.substr(prefix.size());
-    ParameterSet file_params;
-    if (!file.empty()) {
-      std::ifstream in(file);
-      if (!in) throw std::runtime_error("cannot open model file " + file);
-      const nlohmann::json j = nlohmann::json::parse(in);
-      if (j.contains("parameters"))
-        for (const auto& [k, v] : j["parameters"].items()) file_params[k] = v.get<double>();
-    }
-    conditions = to_conditions(test_plan, true);
-    const SweepTask eval = evaluator_task([] { return std::make_unique<AnalyticCellEvaluator>(); });
-    // The model file's parameters are the base; the plan's values win.
-    task = [eval, file_params](const RunSpec& spec) {
-      RunSpec s = spec;
-      for (const auto& [k, v] : file_params) s.parameters.emplace(k, v);
-      return eval(s);
-    };
-    opt.task_description = "analytic stand-in (" + AnalyticCellEvaluator().description() + "): " +
-                           (file.empty() ? std::string("defaults") : file_fingerprint(file)) + "; tests" + test_ids;
+    job = analytic_sweep_job(model.substr(prefix.size()), tests);
     if (rank == 0 && !quiet) std::cerr << "model: analytic stand-in (" << AnalyticCellEvaluator().description() << ")\n";
   } else {
-    conditions = to_conditions(test_plan, false);
-    task = dem_task(config, overrides, test_plan, out_dir / "work");
-    std::string ov;
-    for (const auto& o : overrides) ov += " " + o;
-    opt.task_description = "DEM replay: " + file_fingerprint(config) + ov + "; tests" + test_ids;
+    job = dem_sweep_job(config, overrides, tests, fs::path(out) / "work", &g_sweep_interrupt);
   }
-  const SweepPlan plan = read_sweep_plan(plan_path, conditions);
+  opt.task_description = job.description;
+  const SweepPlan plan = read_sweep_plan(plan_path, job.conditions);
   std::signal(SIGINT, sweep_on_signal);
   std::signal(SIGTERM, sweep_on_signal);
-  const SweepSummary s = run_sweep(plan, out_dir / "sweep.h5", task, opt);
+  const SweepSummary s = run_sweep(plan, fs::path(out) / "sweep.h5", job.task, opt);
   if (!s.is_master) return 0;
-  write_sweep_csv(plan, s, out_dir / "sweep.csv");
+  write_sweep_csv(plan, s, fs::path(out) / "sweep.csv");
   std::printf("sweep %s: %zu runs, %zu computed now, %zu already stored, %zu failed; %s/{sweep.h5,sweep.csv}\n",
               plan.name.c_str(), s.n_planned, s.n_computed, s.n_skipped, s.n_failed, out.c_str());
   for (const auto& [id, r] : s.results)

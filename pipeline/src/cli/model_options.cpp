@@ -12,7 +12,7 @@ void add_model_options(po::options_description& opts, ModelArgs& a) {
       "liggghts model: MPI ranks per LIGGGHTS run (mpirun -np N)")(
       "free", po::value(&a.free)->composing(), "free parameter KEY:LOWER:UPPER[:log] (repeatable; default: friction "
                                                 "and surface energy)")(
-      "jobs,j", po::value(&a.jobs), "DEM: replay groups run concurrently (default: number of cores)")(
+      "jobs,j", po::value(&a.jobs), "DEM: replay groups run concurrently (default: the cores this process may use, or RSTDEM_CORES)")(
       "settle-travel-factor", po::value(&a.settle_travel_factor)->default_value(3.0),
       "DEM: a replay whose preshear does not settle within procedure.preshear_max_displacement_m is replayed with "
       "the limit times this factor; one that still does not settle is left out of the fits with its reason (1 = no "

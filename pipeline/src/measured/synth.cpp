@@ -6,7 +6,6 @@
 #include <iostream>
 #include <numbers>
 #include <random>
-#include <set>
 
 #include "rstdem/common/atomic_file.hpp"
 #include "rstdem/common/text.hpp"
@@ -85,20 +84,9 @@ ParameterSet truth_of(const std::vector<std::string>& effects, const DemReplayEv
 // The plans' conditions, each once; the plan's replicate count.
 std::vector<TestCondition> design_of(const std::vector<fs::path>& tests, int& plan_reps) {
   const ReplayPlan plan = load_tests(tests);
-  std::vector<TestCondition> design;
-  std::set<std::string> labels;
   plan_reps = 1;
-  for (const auto& rc : plan.conditions) {
-    plan_reps = std::max(plan_reps, rc.replicate);
-    TestCondition c;
-    c.consolidation_time_h = rc.consolidation_time_h;
-    c.sigma_pre_Pa = rc.sigma_pre_Pa;
-    c.sigma_sh_Pa = rc.sigma_sh_Pa;
-    if (rc.consolidation_stress_Pa > 0) c.storage_stress_Pa = rc.consolidation_stress_Pa;
-    c.moisture_wt_pct = rc.moisture_wt_pct;
-    if (labels.insert(c.label()).second) design.push_back(c);
-  }
-  return design;
+  for (const auto& rc : plan.conditions) plan_reps = std::max(plan_reps, rc.replicate);
+  return test_conditions(plan, true);
 }
 
 // n_rep replicates of each replayed point with noise offsets per segment, from `rng`.

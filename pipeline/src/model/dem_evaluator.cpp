@@ -1,3 +1,4 @@
+#include "rstdem/common/cores.hpp"
 #include "rstdem/common/text.hpp"
 #include "rstdem/pipeline/model/dem_evaluator.hpp"
 
@@ -174,7 +175,7 @@ namespace {
 // Runs f(k) for k in [0, n) on up to `jobs` threads (0 = hardware threads).
 template <class F>
 void for_each_parallel(std::size_t n, unsigned jobs, F&& f) {
-  jobs = jobs ? jobs : std::max(1u, std::thread::hardware_concurrency());
+  jobs = jobs ? jobs : available_cores();
   jobs = std::min<unsigned>(jobs, static_cast<unsigned>(n));
   if (jobs <= 1) {
     for (std::size_t k = 0; k < n; ++k) f(k);
@@ -319,7 +320,7 @@ void DemReplayEvaluator::run_groups_(std::vector<Group>& groups, const std::vect
   // Groups on the cores: as many at once as there are cores when they fill whole waves; otherwise one at a time
   // with the engine's threads on every core (3 groups on 2 cores: 3 / 1.7 instead of 2 waves; a lone rerun 1.7x
   // faster). rstdem's engine only, and only when the config does not set its own thread count.
-  const unsigned cores = opt_.jobs ? opt_.jobs : std::max(1u, std::thread::hardware_concurrency());
+  const unsigned cores = opt_.jobs ? opt_.jobs : available_cores();
   const bool inner = !opt_.liggghts && config_threads_ <= 1 && cores > 1 && !which.empty() && which.size() % cores != 0;
   const unsigned jobs = inner ? 1u : cores;
   const int threads = inner ? int(cores) : 1;

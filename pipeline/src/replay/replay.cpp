@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "rstdem/common/error.hpp"
@@ -241,6 +242,22 @@ ReplayPlan load_tests(const std::vector<fs::path>& inputs) {
     plan.conditions.push_back(c);
   }
   return plan;
+}
+
+std::vector<TestCondition> test_conditions(const ReplayPlan& plan, bool distinct) {
+  std::vector<TestCondition> out;
+  std::set<std::string> labels;
+  for (const auto& rc : plan.conditions) {
+    TestCondition c;
+    c.consolidation_time_h = rc.consolidation_time_h;
+    c.sigma_pre_Pa = rc.sigma_pre_Pa;
+    c.sigma_sh_Pa = rc.sigma_sh_Pa;
+    if (rc.consolidation_stress_Pa > 0) c.storage_stress_Pa = rc.consolidation_stress_Pa;
+    c.moisture_wt_pct = rc.moisture_wt_pct;
+    if (distinct && !labels.insert(c.label()).second) continue;
+    out.push_back(c);
+  }
+  return out;
 }
 
 rst::AnalysisSettings replay_analysis_settings(const std::string& config_path, const std::vector<std::string>& overrides) {

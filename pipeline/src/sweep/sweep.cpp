@@ -1,4 +1,5 @@
 // Sweep runner (sweep.hpp, docs/sweep.md).
+#include "rstdem/common/cores.hpp"
 #include "rstdem/common/text.hpp"
 #include "rstdem/pipeline/sweep/sweep.hpp"
 
@@ -285,7 +286,7 @@ Pending plan_pending(const SweepPlan& plan, const std::map<std::string, StoredRu
 bool run_local(const Pending& pending, hid_t file, const SweepTask& task, const SweepOptions& opt, Progress& progress,
                std::size_t* computed) {
   const auto& todo = pending.todo;
-  unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
+  unsigned jobs = opt.jobs ? opt.jobs : available_cores();
   jobs = static_cast<unsigned>(std::min<std::size_t>(jobs, todo.size()));
   std::atomic<std::size_t> next{0};
   std::mutex m;

@@ -32,7 +32,7 @@ struct DemEvaluatorOptions {
   std::string config_path;                 ///< scenario config (data/configs/*.ini)
   std::vector<std::string> overrides;      ///< `--section.key VALUE` pairs applied to every run
   std::filesystem::path work_dir;          ///< required: work_dir/<run id>/ holds each replay (checkpoints, resume)
-  /// Cores for the replay groups (0 = hardware threads): groups run concurrently when they fill whole waves, else
+  /// Cores for the replay groups (0 = available_cores(), common/cores.hpp): groups run concurrently when they fill whole waves, else
   /// one at a time with the engine's threads on every core (same results either way).
   unsigned jobs = 0;
   bool progress = true;                    ///< one line per finished replay on stderr

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rstdem/dem/scenarios/shear_cell.hpp"
+#include "rstdem/pipeline/model/evaluator.hpp"
 #include "rstdem/rst_analysis/analysis.hpp"
 #include "rstdem/rst_analysis/trial.hpp"
 
@@ -54,6 +55,9 @@ ReplayPlan read_plan(const std::filesystem::path& path);
 /// Plans and/or measured raw exports (detected by content: a plan has a [plan] section); exports contribute their
 /// sigma_pre, sigma_sh, consolidation time and stress, moisture content, and their test id (prefixed "dem_").
 ReplayPlan load_tests(const std::vector<std::filesystem::path>& inputs);
+/// A plan's conditions as the evaluators take them (time, stresses, storage stress, moisture): with `distinct`
+/// each label once (replicates collapse into one point of a design), else one per plan condition.
+std::vector<TestCondition> test_conditions(const ReplayPlan& plan, bool distinct);
 
 struct ReplayOptions {
   std::filesystem::path out_dir;          ///< required: checkpoints live in out_dir/work

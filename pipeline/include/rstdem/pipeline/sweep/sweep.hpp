@@ -80,7 +80,7 @@ class SweepPlan {
 SweepPlan read_sweep_plan(const std::filesystem::path& path, const std::vector<TestCondition>& conditions);
 
 struct SweepOptions {
-  unsigned jobs = 0;              ///< local worker threads; 0 = std::thread::hardware_concurrency()
+  unsigned jobs = 0;              ///< local worker threads; 0 = available_cores() (common/cores.hpp)
   bool retry_failed = false;      ///< rerun runs stored as failed (otherwise they are reported and kept)
   bool progress = true;           ///< progress line on stderr (rewritten in place on a TTY, sparse otherwise)
   /// Identifies what computes the runs (model file, config + test plan). Stored in the file; resuming a store
