@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The thesis' own EDEM results (Kalpoe 2024, Tables 4.5, 4.7/4.9 and the section 4.3.1 trends) replayed on the
+# The thesis' own EDEM results (Kalpoe 2024, Tables 4.4, 4.5, 4.7/4.9 and the section 4.3.1 trends) replayed on the
 # quarter cell: rstdem's tau beside the thesis', with the seed scatter. docs/validation.md has the table it prints.
 # Usage: bench/thesis-tables.sh [SEEDS] [OUT_DIR] [CASES]   (default 3 seeds, out/thesis-tables, all cases)
-#   CASES: a regular expression on the case names below (e.g. 'reference' or 'trend_mu')
+#   CASES: a regular expression on the case names below (e.g. 'reference', 'trend_mu' or '^dt_'; the 10 % of
+#   Table 4.4 is the reference case)
 # Environment: RSTDEM (the binary; default build/pipeline/rstdem), THREADS (default 2).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
@@ -24,6 +25,17 @@ cases=(
   "trend_mu_1.0|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--material.static_friction 1.0|7000|Fig 4.7 (read off, about)"
   "trend_gamma_1|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--material.surface_energy_J_m2 0.142857|4000|Fig 4.7 (read off, about)"
   "trend_gamma_100|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--material.surface_energy_J_m2 14.285714|5500|Fig 4.7 (read off, about)"
+  # the pull-off force's ends, 0.0005 and 0.05 N at model scale (x 1/s^2 = 1/49 real, as the reference's -0.01 N)
+  "trend_f0_0.0005|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--material.pull_off_force_N -1.0204082e-5|4500|section 4.3.1 (about)"
+  "trend_f0_0.05|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--material.pull_off_force_N -1.0204082e-3|4700|section 4.3.1 (about)"
+  # Table 4.4: the reference case at 5-50 % of the Rayleigh time (one EDEM trial each)
+  "dt_5|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.05|2910|Table 4.4 (1 trial)"
+  "dt_7.5|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.075|2857|Table 4.4 (1 trial)"
+  "dt_15|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.15|3231|Table 4.4 (1 trial)"
+  "dt_20|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.2|3109|Table 4.4 (1 trial)"
+  "dt_30|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.3|3086|Table 4.4 (1 trial)"
+  "dt_40|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.4|3501|Table 4.4 (1 trial)"
+  "dt_50|$cfg/thesis-reference-case.ini|$plans/thesis-reference-case.ini|--simulation.rayleigh_fraction 0.5|1751|Table 4.4 (1 trial)"
 )
 
 tau_of() {  # a replay folder -> tau_sh at each sigma_sh of the plan (ascending), "nan" where the analysis excluded it

@@ -356,7 +356,9 @@ TEST(DiagnoseDem, HiddenAgeingOverStorageTimesRankedFirstWithFrictionAndSurfaceE
 
 // The null case does not depend on the noise draw: data from the base model itself with 5 noise seeds are
 // none_missing at least 4 times (95 % level). The replays are shared through one cache; only the noise differs.
-// DISABLED until verified with the current diagnose (issue 34 note): failed in CI with the earlier diagnose; not rerun with the current one (about 20 min).
+// DISABLED: with the current diagnose noise seeds 1 and 2 give none_missing (chi2 5.4, 6.4 against 9.49; 42 runs
+// each), seed 3 "unexplained" (chi2 11.2, no refit lowers BIC; 411 runs), seed 4 went on to the refits too: the
+// misfit test takes the 2-seed packing scatter as known (issue 34 note). About 25 min on 2 cores.
 TEST(DiagnoseDem, DISABLED_DataFromTheBaseModelItselfHaveNothingMissingForMostNoiseDraws) {
   const fs::path d = fresh_dir("diag_dem_none");
   ::setenv("RSTDEM_DEM_CACHE", (d / "dem-runs").c_str(), 1);
